@@ -1,0 +1,378 @@
+"""SimulationConfig: one validated, frozen description of a run, in SI units, with a JSON round trip.
+
+Coordinates: the flow (and every periodic pipe or duct axis) runs along x. A channel has its walls
+at y = 0 and y = width; a pipe's axis is the line y = z = 0. Invalid values raise ``ValueError``
+naming the field (as a dotted path) and the rule it breaks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+#: Fewest fluid markers across the narrowest wall-bounded dimension that the solver accepts.
+MIN_MARKERS_ACROSS = 8
+
+#: Cell width of the neighbour grid as a multiple of the kernel support (the margin lets markers
+#: move within one time step without leaving the 27-cell stencil built at its start).
+CELL_MARGIN = 1.05
+
+#: Kernel support of the cubic spline of Eq. 1, in smoothing lengths (kappa).
+KERNEL_SUPPORT_RATIO = 2.0
+
+
+def _fail(path: str, rule: str, value: Any) -> None:
+    raise ValueError(f"{path}: {rule} (got {value!r})")
+
+
+def _positive(path: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        _fail(path, "must be a finite number > 0", value)
+
+
+def _in_range(path: str, value: float, lo: float, hi: float) -> None:
+    if not (isinstance(value, (int, float)) and lo <= value <= hi):
+        _fail(path, f"must lie in [{lo}, {hi}]", value)
+
+
+def _whole_multiple(path: str, length: float, spacing: float) -> int:
+    """Number of marker spacings in ``length``; it must be a whole number (relative tolerance 1e-6)."""
+    n = round(length / spacing)
+    if n < 1 or abs(n * spacing - length) > 1e-6 * length:
+        _fail(path, f"must be a whole multiple of the marker spacing {spacing:g} m", length)
+    return n
+
+
+@dataclass(frozen=True)
+class ChannelDomain:
+    """Plane channel: walls at y = 0 and y = width, periodic along x (flow) and z.
+
+    Either wall may slide along x (plane Couette flow).
+
+    width: wall gap w [m]; length: periodic extent along x [m]; depth: periodic extent along z [m];
+    bottom_wall_velocity, top_wall_velocity: x-velocity of the walls at y = 0 and y = w [m/s].
+    """
+
+    width: float
+    length: float
+    depth: float
+    bottom_wall_velocity: float = 0.0
+    top_wall_velocity: float = 0.0
+    kind: ClassVar[str] = "channel"
+    periodic: ClassVar[tuple[bool, bool, bool]] = (True, False, True)
+
+
+@dataclass(frozen=True)
+class PipeDomain:
+    """Periodic pipe of circular cross-section, axis along x through y = z = 0.
+
+    radius: pipe radius R [m]; length: periodic extent along the axis [m].
+    """
+
+    radius: float
+    length: float
+    kind: ClassVar[str] = "pipe"
+    periodic: ClassVar[tuple[bool, bool, bool]] = (True, False, False)
+
+
+@dataclass(frozen=True)
+class DuctDomain:
+    """Square duct: walls at y = 0, y = width, z = 0, z = width; periodic along x.
+
+    width: side of the square cross-section [m]; length: periodic extent along x [m].
+    """
+
+    width: float
+    length: float
+    kind: ClassVar[str] = "duct"
+    periodic: ClassVar[tuple[bool, bool, bool]] = (True, False, False)
+
+
+@dataclass(frozen=True)
+class BoxDomain:
+    """Fully periodic box with no walls, spanning [0, size) along each axis.
+
+    size: extents along x, y, z [m].
+    """
+
+    size: tuple[float, float, float]
+    kind: ClassVar[str] = "box"
+    periodic: ClassVar[tuple[bool, bool, bool]] = (True, True, True)
+
+
+Domain = ChannelDomain | PipeDomain | DuctDomain | BoxDomain
+DOMAIN_KINDS: dict[str, type] = {d.kind: d for d in (ChannelDomain, PipeDomain, DuctDomain, BoxDomain)}
+
+
+@dataclass(frozen=True)
+class FluidConfig:
+    """Weakly compressible Newtonian fluid (paper section 2.1).
+
+    density: reference density rho_0 [kg/m^3]; viscosity: dynamic viscosity mu [Pa s];
+    sound_speed_factor: k in c_s = k V_max (Eq. 7 and the text after it) [1];
+    reference_velocity: V_max [m/s]; None takes the analytical maximum of the driven laminar flow;
+    eos_exponent: gamma of the Tait equation, Eq. 7 [1];
+    viscous_regularisation: epsilon of the Morris viscous term, Eq. 6 [1];
+    xsph: zeta of the XSPH correction, Eq. 11 [1];
+    background_pressure: constant added to the Tait pressure [Pa] (0 is Eq. 7 as written).
+    """
+
+    density: float = 1000.0
+    viscosity: float = 1.0e-3
+    sound_speed_factor: float = 10.0
+    reference_velocity: float | None = None
+    eos_exponent: float = 7.0
+    viscous_regularisation: float = 0.01
+    xsph: float = 0.5
+    background_pressure: float = 0.0
+
+    @property
+    def kinematic_viscosity(self) -> float:
+        """nu = mu / rho_0 [m^2/s]."""
+        return self.viscosity / self.density
+
+
+@dataclass(frozen=True)
+class TimeConfig:
+    """Time integration and sampling (paper section 2.5).
+
+    end_time: simulated time at which the run stops [s]; sample_interval: time between samples of
+    the observables [s]; courant, viscous_number, force_number: safety factors of the acoustic
+    (C h / (c_s + |v|max)), viscous (C h^2 / nu) and force (C sqrt(h / |a|max)) time step limits [1];
+    fixed_time_step: a time step to use instead of the adaptive one [s] (None: adaptive);
+    density_reinit_interval: steps between density re-initialisations by Eq. 9 [1];
+    control_interval: steps between time-step updates and health checks [1].
+    """
+
+    end_time: float
+    sample_interval: float
+    courant: float = 0.25
+    viscous_number: float = 0.125
+    force_number: float = 0.25
+    fixed_time_step: float | None = None
+    density_reinit_interval: int = 10
+    control_interval: int = 10
+
+
+@dataclass(frozen=True)
+class HealthConfig:
+    """Bounds past which a run stops with SimulationDiverged.
+
+    max_density_deviation: bound on max |rho/rho_0 - 1| [1];
+    max_mach: bound on |v|max / c_s [1];
+    max_time_step_ratio: bound on the time step used over the stability limit of the current state [1].
+    """
+
+    max_density_deviation: float = 0.1
+    max_mach: float = 0.5
+    max_time_step_ratio: float = 1.5
+
+
+INITIAL_VELOCITIES = ("rest", "steady")
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Everything that defines a run.
+
+    domain: the flow geometry; fluid: fluid properties; spacing: initial marker spacing dx [m];
+    smoothing_ratio: h / dx, with h the smoothing length of Eq. 1 [1];
+    body_force: body acceleration f driving the flow, Eq. 5 [m/s^2];
+    time, health: integration, sampling and divergence bounds;
+    initial_velocity: "rest" (fluid at rest) or "steady" (the analytical steady laminar profile);
+    profile_bins: bins of the sampled velocity profile (None: one per marker layer);
+    seed: seed of the run's random numbers; jitter: amplitude of a uniform random displacement of
+    the initial fluid markers, as a fraction of dx [1].
+    """
+
+    domain: Domain
+    time: TimeConfig
+    spacing: float
+    fluid: FluidConfig = field(default_factory=FluidConfig)
+    smoothing_ratio: float = 1.4
+    body_force: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    health: HealthConfig = field(default_factory=HealthConfig)
+    initial_velocity: str = "rest"
+    profile_bins: int | None = None
+    seed: int = 0
+    jitter: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "body_force", tuple(float(c) for c in self.body_force))
+        if isinstance(self.domain, BoxDomain):
+            object.__setattr__(self.domain, "size", tuple(float(c) for c in self.domain.size))
+        _validate(self)
+
+    # ----------------------------------------------------------------- derived quantities
+    @property
+    def smoothing_length(self) -> float:
+        """h [m]."""
+        return self.smoothing_ratio * self.spacing
+
+    @property
+    def kernel_support(self) -> float:
+        """kappa h, the radius of the kernel's support [m]."""
+        return KERNEL_SUPPORT_RATIO * self.smoothing_length
+
+    @property
+    def wall_layers(self) -> int:
+        """Layers of wall markers: enough to fill one kernel support."""
+        return math.ceil(self.kernel_support / self.spacing - 1e-9)
+
+    @property
+    def reference_velocity(self) -> float:
+        """V_max used for the speed of sound [m/s]."""
+        from .dimensionless import laminar_max_velocity
+
+        if self.fluid.reference_velocity is not None:
+            return self.fluid.reference_velocity
+        return laminar_max_velocity(self.domain, self.fluid, self.body_force)
+
+    @property
+    def sound_speed(self) -> float:
+        """c_s = k V_max [m/s]."""
+        return self.fluid.sound_speed_factor * self.reference_velocity
+
+    # ----------------------------------------------------------------- JSON
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["domain"] = {"kind": self.domain.kind, **dataclasses.asdict(self.domain)}
+        return d
+
+    def to_json(self, **kwargs: Any) -> str:
+        return json.dumps(self.to_dict(), **kwargs)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "SimulationConfig":
+        data = dict(data)
+        domain = dict(_require(data, "domain", dict, "domain"))
+        kind = domain.pop("kind", None)
+        if kind not in DOMAIN_KINDS:
+            _fail("domain.kind", f"must be one of {', '.join(DOMAIN_KINDS)}", kind)
+        data["domain"] = _build(DOMAIN_KINDS[kind], domain, "domain")
+        data["time"] = _build(TimeConfig, _require(data, "time", dict, "time"), "time")
+        for name, part in (("fluid", FluidConfig), ("health", HealthConfig)):
+            if name in data:
+                data[name] = _build(part, _require(data, name, dict, name), name)
+        if "body_force" in data:
+            data["body_force"] = tuple(data["body_force"])
+        return _build(cls, data, "")
+
+    @classmethod
+    def from_json(cls, text: str) -> "SimulationConfig":
+        return cls.from_dict(json.loads(text))
+
+    def replace(self, **changes: Any) -> "SimulationConfig":
+        """A copy with some fields changed, validated again."""
+        return dataclasses.replace(self, **changes)
+
+
+def _require(data: dict, key: str, kind: type, path: str) -> Any:
+    if key not in data:
+        _fail(path, "is required", None)
+    if not isinstance(data[key], kind):
+        _fail(path, f"must be a {kind.__name__}", data[key])
+    return data[key]
+
+
+def _build(cls: type, data: dict[str, Any], path: str) -> Any:
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            _fail(f"{path}.{key}".lstrip("."), f"unknown field; expected one of {', '.join(sorted(names))}", data[key])
+    try:
+        return cls(**data)
+    except TypeError as exc:
+        raise ValueError(f"{path or 'config'}: {exc}") from None
+
+
+def _validate(c: SimulationConfig) -> None:
+    f = c.fluid
+    _positive("fluid.density", f.density)
+    _positive("fluid.viscosity", f.viscosity)
+    _positive("fluid.sound_speed_factor", f.sound_speed_factor)
+    _positive("fluid.eos_exponent", f.eos_exponent)
+    _positive("fluid.viscous_regularisation", f.viscous_regularisation)
+    _in_range("fluid.xsph", f.xsph, 0.0, 1.0)
+    if f.reference_velocity is not None:
+        _positive("fluid.reference_velocity", f.reference_velocity)
+    if not (math.isfinite(f.background_pressure) and f.background_pressure >= 0):
+        _fail("fluid.background_pressure", "must be a finite number >= 0 [Pa]", f.background_pressure)
+
+    _positive("spacing", c.spacing)
+    _in_range("smoothing_ratio", c.smoothing_ratio, 1.0, 2.0)
+    if len(c.body_force) != 3 or not all(math.isfinite(a) for a in c.body_force):
+        _fail("body_force", "must be three finite components [m/s^2]", c.body_force)
+    if c.initial_velocity not in INITIAL_VELOCITIES:
+        _fail("initial_velocity", f"must be one of {', '.join(INITIAL_VELOCITIES)}", c.initial_velocity)
+    if c.profile_bins is not None and (not isinstance(c.profile_bins, int) or c.profile_bins < 1):
+        _fail("profile_bins", "must be a whole number >= 1 or None", c.profile_bins)
+    if not isinstance(c.seed, int) or c.seed < 0:
+        _fail("seed", "must be a whole number >= 0", c.seed)
+    _in_range("jitter", c.jitter, 0.0, 0.25)
+
+    t = c.time
+    _positive("time.end_time", t.end_time)
+    _positive("time.sample_interval", t.sample_interval)
+    for name in ("courant", "viscous_number", "force_number"):
+        _in_range(f"time.{name}", getattr(t, name), 1e-6, 1.0)
+    if t.fixed_time_step is not None:
+        _positive("time.fixed_time_step", t.fixed_time_step)
+    for name in ("density_reinit_interval", "control_interval"):
+        if not isinstance(getattr(t, name), int) or getattr(t, name) < 1:
+            _fail(f"time.{name}", "must be a whole number >= 1", getattr(t, name))
+
+    h = c.health
+    _positive("health.max_density_deviation", h.max_density_deviation)
+    _positive("health.max_mach", h.max_mach)
+    _positive("health.max_time_step_ratio", h.max_time_step_ratio)
+
+    _validate_domain(c)
+    if c.fluid.reference_velocity is None and not c.reference_velocity > 0:
+        _fail(
+            "fluid.reference_velocity",
+            "must be given when neither a body force nor a moving wall sets the flow's velocity scale",
+            None,
+        )
+
+
+def _validate_domain(c: SimulationConfig) -> None:
+    d, dx = c.domain, c.spacing
+    cell = CELL_MARGIN * c.kernel_support
+
+    def periodic_extent(path: str, length: float) -> None:
+        _positive(path, length)
+        _whole_multiple(path, length, dx)
+        if length < 3 * cell:
+            _fail(path, f"a periodic extent must span at least 3 neighbour cells, 3 x {cell:.4g} m", length)
+
+    def across(path: str, length: float, markers: int) -> None:
+        if markers < MIN_MARKERS_ACROSS:
+            _fail(path, f"spans {markers} marker spacings, fewer than the minimum {MIN_MARKERS_ACROSS}", length)
+
+    if isinstance(d, ChannelDomain):
+        _positive("domain.width", d.width)
+        across("domain.width", d.width, _whole_multiple("domain.width", d.width, dx))
+        periodic_extent("domain.length", d.length)
+        periodic_extent("domain.depth", d.depth)
+        for name in ("bottom_wall_velocity", "top_wall_velocity"):
+            if not math.isfinite(getattr(d, name)):
+                _fail(f"domain.{name}", "must be finite [m/s]", getattr(d, name))
+    elif isinstance(d, PipeDomain):
+        _positive("domain.radius", d.radius)
+        across("domain.radius", d.radius, 2 * _whole_multiple("domain.radius", d.radius, dx))
+        periodic_extent("domain.length", d.length)
+    elif isinstance(d, DuctDomain):
+        _positive("domain.width", d.width)
+        across("domain.width", d.width, _whole_multiple("domain.width", d.width, dx))
+        periodic_extent("domain.length", d.length)
+    elif isinstance(d, BoxDomain):
+        if len(d.size) != 3:
+            _fail("domain.size", "must have three extents [m]", d.size)
+        for axis, length in zip("xyz", d.size):
+            periodic_extent(f"domain.size.{axis}", length)
+    else:
+        _fail("domain", f"must be one of {', '.join(DOMAIN_KINDS)} domains", d)
