@@ -1,0 +1,199 @@
+"""Initial marker sets: the fluid fill and the wall BCE layers of each domain.
+
+Fluid markers sit on a lattice of spacing dx whose cells tile the fluid region exactly, so the
+wall surface lies half a spacing beyond the outermost fluid layer:
+
+- channel and duct: a Cartesian lattice at (i + 1/2) dx; the walls are further layers of the same
+  lattice, ``wall_layers`` deep, carrying the wall velocity;
+- pipe: concentric rings at r = (k + 1/2) dx with round(2 pi r / dx) markers each, in slices
+  dx apart along the axis; the wall continues the rings beyond r = R;
+- box: a Cartesian lattice filling the periodic box.
+
+Every marker's mass is rho_0 times the volume of its lattice cell, so the density starts at rho_0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import laminar
+from .config import BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
+
+FLUID = 0
+WALL = 1
+
+
+@dataclass(frozen=True)
+class MarkerSet:
+    """Markers of one run, before they go to the device.
+
+    positions, velocities: (N, 3) [m], [m/s]; masses: (N,) [kg]; kinds: (N,) FLUID or WALL;
+    normals: unit normal of the nearest wall surface, pointing into the fluid (zero for fluid);
+    depths: distance of a wall marker behind that surface [m] (zero for fluid);
+    origin, extent: the axis-aligned box holding every marker [m]; periodic: per axis.
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    masses: np.ndarray
+    kinds: np.ndarray
+    normals: np.ndarray
+    depths: np.ndarray
+    origin: np.ndarray
+    extent: np.ndarray
+    periodic: tuple[bool, bool, bool]
+
+    @property
+    def count(self) -> int:
+        return len(self.masses)
+
+
+def _cartesian(counts_lo, counts_hi, dx) -> np.ndarray:
+    """Lattice points (i + 1/2) dx for integer i in [lo, hi) per axis, as an (N, 3) array."""
+    axes = [(np.arange(lo, hi) + 0.5) * dx for lo, hi in zip(counts_lo, counts_hi)]
+    grid = np.meshgrid(*axes, indexing="ij")
+    return np.stack([g.ravel() for g in grid], axis=1)
+
+
+def _rings(k_lo: int, k_hi: int, dx: float, slices: int) -> tuple[np.ndarray, np.ndarray]:
+    """Ring lattice of rings k_lo..k_hi-1 (r = (k + 1/2) dx), repeated in ``slices`` along x.
+
+    Returns positions (N, 3) and the cross-section area of each marker's cell (N,).
+    """
+    ys, zs, areas = [], [], []
+    for k in range(k_lo, k_hi):
+        r = (k + 0.5) * dx
+        n = max(1, round(2 * np.pi * r / dx))
+        theta = (np.arange(n) + 0.5 * (k % 2)) * 2 * np.pi / n
+        ys.append(r * np.cos(theta))
+        zs.append(r * np.sin(theta))
+        areas.append(np.full(n, 2 * np.pi * r * dx / n))
+    y, z, area = (np.concatenate(a) for a in (ys, zs, areas))
+    x = (np.arange(slices) + 0.5) * dx
+    positions = np.stack(
+        [np.repeat(x, len(y)), np.tile(y, slices), np.tile(z, slices)], axis=1
+    )
+    return positions, np.tile(area, slices)
+
+
+def build_markers(config: SimulationConfig) -> MarkerSet:
+    """Fluid and wall markers of ``config``'s domain, with initial velocities."""
+    d, dx, layers = config.domain, config.spacing, config.wall_layers
+    rho0 = config.fluid.density
+    cell_volume = dx**3
+
+    if isinstance(d, ChannelDomain):
+        nx, ny, nz = (round(v / dx) for v in (d.length, d.width, d.depth))
+        fluid = _cartesian((0, 0, 0), (nx, ny, nz), dx)
+        bottom = _cartesian((0, -layers, 0), (nx, 0, nz), dx)
+        top = _cartesian((0, ny, 0), (nx, ny + layers, nz), dx)
+        walls = np.concatenate([bottom, top])
+        wall_u = np.concatenate([np.full(len(bottom), d.bottom_wall_velocity), np.full(len(top), d.top_wall_velocity)])
+        fluid_volume = np.full(len(fluid), cell_volume)
+        wall_volume = np.full(len(walls), cell_volume)
+        origin = np.array([0.0, -layers * dx, 0.0])
+        extent = np.array([d.length, d.width + 2 * layers * dx, d.depth])
+    elif isinstance(d, PipeDomain):
+        nr, nx = round(d.radius / dx), round(d.length / dx)
+        fluid, fluid_area = _rings(0, nr, dx, nx)
+        walls, wall_area = _rings(nr, nr + layers, dx, nx)
+        wall_u = np.zeros(len(walls))
+        fluid_volume, wall_volume = fluid_area * dx, wall_area * dx
+        outer = d.radius + layers * dx
+        origin = np.array([0.0, -outer, -outer])
+        extent = np.array([d.length, 2 * outer, 2 * outer])
+    elif isinstance(d, DuctDomain):
+        nx, n = round(d.length / dx), round(d.width / dx)
+        every = _cartesian((0, -layers, -layers), (nx, n + layers, n + layers), dx)
+        inside = np.all((every[:, 1:] > 0) & (every[:, 1:] < d.width), axis=1)
+        fluid, walls = every[inside], every[~inside]
+        wall_u = np.zeros(len(walls))
+        fluid_volume = np.full(len(fluid), cell_volume)
+        wall_volume = np.full(len(walls), cell_volume)
+        origin = np.array([0.0, -layers * dx, -layers * dx])
+        extent = np.array([d.length, d.width + 2 * layers * dx, d.width + 2 * layers * dx])
+    elif isinstance(d, BoxDomain):
+        fluid = _cartesian((0, 0, 0), tuple(round(s / dx) for s in d.size), dx)
+        walls = np.zeros((0, 3))
+        wall_u = np.zeros(0)
+        fluid_volume = np.full(len(fluid), cell_volume)
+        wall_volume = np.zeros(0)
+        origin = np.zeros(3)
+        extent = np.array(d.size, dtype=float)
+    else:
+        raise TypeError(f"unknown domain {d!r}")
+
+    if config.jitter > 0:
+        rng = np.random.default_rng(config.seed)
+        fluid = fluid + rng.uniform(-config.jitter, config.jitter, size=fluid.shape) * dx
+
+    fluid_velocity = np.zeros_like(fluid)
+    if config.initial_velocity == "steady":
+        fluid_velocity[:, 0] = steady_velocity(config, fluid)
+    wall_velocity = np.zeros_like(walls)
+    wall_velocity[:, 0] = wall_u
+    normals, depths = wall_surface(config, walls)
+
+    return MarkerSet(
+        positions=np.concatenate([fluid, walls]),
+        velocities=np.concatenate([fluid_velocity, wall_velocity]),
+        masses=rho0 * np.concatenate([fluid_volume, wall_volume]),
+        kinds=np.concatenate([np.full(len(fluid), FLUID), np.full(len(walls), WALL)]).astype(np.int32),
+        normals=np.concatenate([np.zeros_like(fluid), normals]),
+        depths=np.concatenate([np.zeros(len(fluid)), depths]),
+        origin=origin,
+        extent=extent,
+        periodic=d.periodic,
+    )
+
+
+def wall_surface(config: SimulationConfig, walls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normal into the fluid and depth behind the wall surface of each wall marker.
+
+    Channel and duct walls are planes (a duct's corner markers face the corner edge); the pipe
+    wall is the cylinder r = R.
+    """
+    d = config.domain
+    normals = np.zeros_like(walls)
+    if isinstance(d, PipeDomain):
+        r = np.hypot(walls[:, 1], walls[:, 2])
+        normals[:, 1], normals[:, 2] = -walls[:, 1] / r, -walls[:, 2] / r
+        return normals, r - d.radius
+    if isinstance(d, (ChannelDomain, DuctDomain)):
+        axes = (1,) if isinstance(d, ChannelDomain) else (1, 2)
+        outside = np.zeros_like(walls)
+        for k in axes:
+            below, above = walls[:, k] < 0, walls[:, k] > d.width
+            outside[below, k] = walls[below, k]
+            outside[above, k] = walls[above, k] - d.width
+        depth = np.linalg.norm(outside, axis=1)
+        return -outside / depth[:, None], depth
+    return normals, np.zeros(len(walls))
+
+
+def velocity_at(config: SimulationConfig, positions: np.ndarray, t: float) -> np.ndarray | None:
+    """Analytical x-velocity at ``positions`` and time t since start from rest [m/s].
+
+    None where the domain has no analytical solution at that time (the duct is known only at
+    steady state; the box has none). t = numpy.inf gives the steady profile.
+    """
+    d, nu, f = config.domain, config.fluid.kinematic_viscosity, config.body_force[0]
+    if isinstance(d, ChannelDomain):
+        return laminar.channel_velocity(
+            positions[:, 1], t, width=d.width, kinematic_viscosity=nu, body_force=f,
+            bottom_velocity=d.bottom_wall_velocity, top_velocity=d.top_wall_velocity,
+        )
+    if isinstance(d, PipeDomain):
+        r = np.hypot(positions[:, 1], positions[:, 2])
+        return laminar.pipe_velocity(r, t, radius=d.radius, kinematic_viscosity=nu, body_force=f)
+    if isinstance(d, DuctDomain) and np.isinf(t):
+        return laminar.duct_velocity(positions[:, 1], positions[:, 2], width=d.width, kinematic_viscosity=nu, body_force=f)
+    return None
+
+
+def steady_velocity(config: SimulationConfig, positions: np.ndarray) -> np.ndarray:
+    """Steady laminar x-velocity at ``positions`` (zero in a box) [m/s]."""
+    u = velocity_at(config, positions, np.inf)
+    return np.zeros(len(positions)) if u is None else u

@@ -1,0 +1,76 @@
+"""One time step of the fluid as a sequence of kernel launches (paper section 2.5).
+
+Explicit midpoint Runge-Kutta (second order): rates at the step's start advance the state half a
+step; rates at that midpoint advance the start state a whole step. Markers are re-binned and
+sorted by cell once per step; cells carry a margin over the kernel support so the midpoint
+evaluation may use the same bins.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .kernels import sph
+from .neighbours import CellList
+from .state import DeviceMarkers
+
+#: Force (rate) evaluations per time step: the two stages of the midpoint rule.
+EVALUATIONS_PER_STEP = 2
+
+
+class FluidIntegrator:
+    """Launches the SPH kernels of one step on ``markers`` binned by ``cells``."""
+
+    def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, device):
+        self.m = markers
+        self.cells = cells
+        self.params = params
+        self.device = device
+        self._rho_new = wp.empty_like(markers.rho)
+
+    def _launch(self, kernel, inputs):
+        wp.launch(kernel, dim=self.m.count, inputs=inputs, device=self.device)
+
+    def _boundary_conditions(self) -> None:
+        m, g, p = self.m, self.cells.grid, self.params
+        self._launch(sph.equation_of_state, [m.kind, m.rho, p, m.pressure])
+        self._launch(sph.extrapolate_boundary,
+                     [g, m.x, m.v, m.rho, m.kind, m.boundary_accel, p, m.pressure, m.rho])
+
+    def evaluate_rates(self) -> None:
+        """drho/dt, dv/dt and the XSPH transport velocity of the current state."""
+        m, g, p = self.m, self.cells.grid, self.params
+        self._boundary_conditions()
+        self._launch(sph.xsph_correction, [g, m.x, m.v, m.rho, m.mass, m.kind, p, m.transport_velocity])
+        self._launch(sph.fluid_rates, [g, m.x, m.v, m.transport_velocity, m.rho, m.pressure, m.mass,
+                                       m.kind, m.surface_normal, m.surface_depth, p, m.drho_dt, m.dv_dt])
+
+    def reinitialise_density(self) -> None:
+        """Density of the fluid from the Shepard-normalised summation (Eq. 9)."""
+        m, g, p = self.m, self.cells.grid, self.params
+        self._boundary_conditions()
+        self._launch(sph.shepard_density, [g, m.x, m.rho, m.mass, m.kind, p, self._rho_new])
+        wp.copy(m.rho, self._rho_new)
+
+    def _advance(self, dt: float) -> None:
+        m = self.m
+        self._launch(sph.advance_fluid, [self.cells.grid, m.kind, m.x0, m.v0, m.rho0, m.transport_velocity,
+                                         m.dv_dt, m.drho_dt, dt, m.x, m.v, m.rho])
+
+    def sort(self) -> None:
+        """Re-bins the markers and reorders every marker array by cell."""
+        self.m.reorder(self.cells.build(self.m.x))
+
+    def step(self, dt: float, reinitialise: bool) -> None:
+        """Advances the fluid by dt [s]; re-initialises the density first when asked."""
+        m = self.m
+        self.sort()
+        if reinitialise:
+            self.reinitialise_density()
+        wp.copy(m.x0, m.x)
+        wp.copy(m.v0, m.v)
+        wp.copy(m.rho0, m.rho)
+        self.evaluate_rates()
+        self._advance(0.5 * dt)
+        self.evaluate_rates()
+        self._advance(dt)

@@ -1,0 +1,292 @@
+"""Weakly compressible SPH (paper section 2.1) as Warp functions and kernels.
+
+Markers of every kind live in one cell-sorted set of arrays; ``kind`` tells fluid (0) from
+boundary (BCE) markers (> 0). Fluid markers carry the state that is integrated; boundary markers
+move with their wall or body. Before each force evaluation a boundary marker takes a pressure and
+density extrapolated from the fluid around it (Adami, Hu & Adams 2012, JCP 231, Eq. 27), so that
+Eqs. 4-5 see a full kernel support next to a wall. In the viscous term of Eq. 6 a fluid-boundary
+pair uses the velocity difference beta (v_a - v_w), beta = min(beta_max, 1 + d_w / d_a), with
+d_w, d_a the distances of the boundary and fluid marker from the wall surface (Morris, Fox & Zhu
+1997, JCP 136, Eq. 31): the no-slip condition then holds at the surface itself.
+"""
+
+import warp as wp
+
+# Forward-only kernels: no adjoints are compiled (half the compile time).
+wp.set_module_options({"enable_backward": False})
+
+from .neighbours import CellGrid, cell_of, separation, stencil_cell, wrap_position
+
+FLUID = wp.constant(0)
+WALL = wp.constant(1)
+
+
+@wp.struct
+class SPHParams:
+    """Constants of the SPH discretisation.
+
+    h: smoothing length [m]; support: kernel support 2h [m]; kernel_norm: 1 / (4 pi h^3) [1/m^3];
+    rho0: reference density [kg/m^3]; eos_scale: c_s^2 rho0 / gamma of Eq. 7 [Pa];
+    gamma: Tait exponent [1]; background_pressure [Pa]; viscosity: mu [Pa s];
+    eps_h2: epsilon h^2 of Eq. 6 [m^2]; xsph: zeta of Eq. 11 [1]; body_force: f of Eq. 5 [m/s^2];
+    max_slip_factor: beta_max of the no-slip extrapolation [1].
+    """
+
+    h: float
+    support: float
+    kernel_norm: float
+    rho0: float
+    eos_scale: float
+    gamma: float
+    background_pressure: float
+    viscosity: float
+    eps_h2: float
+    xsph: float
+    body_force: wp.vec3
+    max_slip_factor: float
+
+
+@wp.func
+def kernel_value(r: float, p: SPHParams) -> float:
+    """Cubic spline W(q, h) of Eq. 1 [1/m^3]."""
+    q = r / p.h
+    if q >= 2.0:
+        return 0.0
+    t2 = 2.0 - q
+    w = t2 * t2 * t2
+    if q < 1.0:
+        t1 = 1.0 - q
+        w = w - 4.0 * t1 * t1 * t1
+    return p.kernel_norm * w
+
+
+@wp.func
+def kernel_gradient(xab: wp.vec3, r: float, p: SPHParams) -> wp.vec3:
+    """grad_a W_ab of Eq. 1 for separation x_ab = x_a - x_b at distance r > 0 [1/m^4]."""
+    q = r / p.h
+    if q >= 2.0:
+        return wp.vec3(0.0)
+    t2 = 2.0 - q
+    dw = -3.0 * t2 * t2
+    if q < 1.0:
+        t1 = 1.0 - q
+        dw = dw + 12.0 * t1 * t1
+    return xab * (p.kernel_norm * dw / (p.h * r))
+
+
+@wp.func
+def tait_pressure(rho: float, p: SPHParams) -> float:
+    """Pressure of the Tait equation of state, Eq. 7, plus the background pressure [Pa]."""
+    return p.eos_scale * (wp.pow(rho / p.rho0, p.gamma) - 1.0) + p.background_pressure
+
+
+@wp.func
+def tait_density(pressure: float, p: SPHParams) -> float:
+    """Density at which Eq. 7 gives ``pressure`` (the inverse of tait_pressure) [kg/m^3]."""
+    ratio = wp.max((pressure - p.background_pressure) / p.eos_scale + 1.0, 1.0e-3)
+    return p.rho0 * wp.pow(ratio, 1.0 / p.gamma)
+
+
+@wp.kernel
+def equation_of_state(kind: wp.array(dtype=wp.int32), rho: wp.array(dtype=float), params: SPHParams,
+                      pressure: wp.array(dtype=float)):
+    """Pressure of every fluid marker from its density, once per marker (Eq. 7)."""
+    i = wp.tid()
+    if kind[i] == FLUID:
+        pressure[i] = tait_pressure(rho[i], params)
+
+
+@wp.kernel
+def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                         rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
+                         boundary_accel: wp.array(dtype=wp.vec3), params: SPHParams,
+                         pressure: wp.array(dtype=float), density: wp.array(dtype=float)):
+    """Pressure and density of each boundary marker from its fluid neighbours.
+
+    p_w = (sum_f p_f W + (f - a_w) . sum_f rho_f x_wf W) / sum_f W (Adami et al. 2012, Eq. 27) and
+    rho_w from Eq. 7 inverted. A boundary marker with no fluid within its support takes the
+    background pressure and rho0.
+    """
+    i = wp.tid()
+    if kind[i] == FLUID:
+        return
+    xi = x[i]
+    sum_w = float(0.0)
+    sum_pw = float(0.0)
+    sum_rxw = wp.vec3(0.0)
+    home = cell_of(grid, xi)
+    for k in range(27):
+        cell = stencil_cell(grid, home, k)
+        if cell < 0:
+            continue
+        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
+            if kind[j] != FLUID:
+                continue
+            xij = separation(grid, xi, x[j])
+            r = wp.length(xij)
+            if r >= params.support:
+                continue
+            w = kernel_value(r, params)
+            sum_w += w
+            sum_pw += pressure[j] * w
+            sum_rxw += xij * (rho[j] * w)
+    if sum_w > 0.0:
+        p_w = (sum_pw + wp.dot(params.body_force - boundary_accel[i], sum_rxw)) / sum_w
+        pressure[i] = p_w
+        density[i] = tait_density(p_w, params)
+    else:
+        pressure[i] = params.background_pressure
+        density[i] = params.rho0
+
+
+@wp.kernel
+def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                    rho: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
+                    params: SPHParams, transport_velocity: wp.array(dtype=wp.vec3)):
+    """<v_a> = v_a + zeta sum_b m_b / rho_ab (v_b - v_a) W_ab (Eqs. 10-11) for each fluid marker.
+
+    Boundary markers enter with their own (wall or body) velocity; their <v> is that velocity.
+    """
+    i = wp.tid()
+    vi = v[i]
+    if kind[i] != FLUID:
+        transport_velocity[i] = vi
+        return
+    xi = x[i]
+    rhoi = rho[i]
+    dv = wp.vec3(0.0)
+    home = cell_of(grid, xi)
+    for k in range(27):
+        cell = stencil_cell(grid, home, k)
+        if cell < 0:
+            continue
+        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
+            r = wp.length(separation(grid, xi, x[j]))
+            if r >= params.support:
+                continue
+            dv += (v[j] - vi) * (mass[j] * kernel_value(r, params) / (0.5 * (rhoi + rho[j])))
+    transport_velocity[i] = vi + params.xsph * dv
+
+
+@wp.kernel
+def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
+                    mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32), params: SPHParams,
+                    rho_out: wp.array(dtype=float)):
+    """Density re-initialisation, Eq. 9 normalised by Shepard: sum_b m_b W_ab / sum_b (m_b / rho_b) W_ab.
+
+    The sums run over fluid and boundary markers and include the marker itself.
+    """
+    i = wp.tid()
+    if kind[i] != FLUID:
+        rho_out[i] = rho[i]
+        return
+    xi = x[i]
+    num = float(0.0)
+    den = float(0.0)
+    home = cell_of(grid, xi)
+    for k in range(27):
+        cell = stencil_cell(grid, home, k)
+        if cell < 0:
+            continue
+        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
+            r = wp.length(separation(grid, xi, x[j]))
+            if r >= params.support:
+                continue
+            mw = mass[j] * kernel_value(r, params)
+            num += mw
+            den += mw / rho[j]
+    rho_out[i] = num / den
+
+
+@wp.kernel
+def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
+                pressure: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
+                surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
+                params: SPHParams, drho_dt: wp.array(dtype=float), dv_dt: wp.array(dtype=wp.vec3)):
+    """Continuity (Eq. 4, with XSPH velocities) and momentum (Eqs. 5-6) for each fluid marker.
+
+    Boundary neighbours enter the pressure term with their extrapolated pressure, and the viscous
+    term with the no-slip extrapolation described in the module docstring.
+    """
+    i = wp.tid()
+    if kind[i] != FLUID:
+        return
+    xi = x[i]
+    vi = v[i]
+    ti = transport_velocity[i]
+    rhoi = rho[i]
+    pi_over_rho2 = pressure[i] / (rhoi * rhoi)
+    two_mu = 2.0 * params.viscosity
+    drho = float(0.0)
+    acc = wp.vec3(0.0)
+    home = cell_of(grid, xi)
+    for k in range(27):
+        cell = stencil_cell(grid, home, k)
+        if cell < 0:
+            continue
+        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
+            xij = separation(grid, xi, x[j])
+            r2 = wp.dot(xij, xij)
+            if r2 >= params.support * params.support or j == i:
+                continue
+            r = wp.sqrt(r2)
+            grad = kernel_gradient(xij, r, params)
+            rhoj = rho[j]
+            mj = mass[j]
+            vij = vi - v[j]
+            if kind[j] != FLUID:
+                depth_j = surface_depth[j]
+                depth_i = wp.max(wp.dot(surface_normal[j], xij) - depth_j, 1.0e-6 * params.h)
+                vij = vij * wp.min(params.max_slip_factor, 1.0 + depth_j / depth_i)
+            drho += mj / rhoj * wp.dot(ti - transport_velocity[j], grad)
+            rho_bar = 0.5 * (rhoi + rhoj)
+            acc -= grad * (mj * (pi_over_rho2 + pressure[j] / (rhoj * rhoj)))
+            acc += vij * (mj * two_mu * wp.dot(xij, grad) / (rho_bar * rho_bar * (r2 + params.eps_h2)))
+    drho_dt[i] = rhoi * drho
+    dv_dt[i] = acc + params.body_force
+
+
+@wp.kernel
+def advance_fluid(grid: CellGrid, kind: wp.array(dtype=wp.int32), x0: wp.array(dtype=wp.vec3),
+                  v0: wp.array(dtype=wp.vec3), rho0: wp.array(dtype=float),
+                  transport_velocity: wp.array(dtype=wp.vec3), dv_dt: wp.array(dtype=wp.vec3),
+                  drho_dt: wp.array(dtype=float), dt: float,
+                  x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float)):
+    """One explicit stage from the step's start state: y = y0 + dt * rate (Eq. 8 with XSPH velocities).
+
+    Wall markers translate with their prescribed velocity (a sliding wall slides).
+    """
+    i = wp.tid()
+    if kind[i] == WALL:
+        x[i] = wrap_position(grid, x0[i] + v[i] * dt)
+    if kind[i] != FLUID:
+        return
+    x[i] = wrap_position(grid, x0[i] + transport_velocity[i] * dt)
+    v[i] = v0[i] + dv_dt[i] * dt
+    rho[i] = rho0[i] + drho_dt[i] * dt
+
+
+@wp.kernel
+def fluid_health(kind: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                 dv_dt: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), grid: CellGrid, rho_ref: float,
+                 stats: wp.array(dtype=float)):
+    """Reduces over fluid markers: [max |v|, max |dv/dt|, max |rho/rho0 - 1|, non-finite flag, escaped flag]."""
+    i = wp.tid()
+    if kind[i] != FLUID:
+        return
+    xi = x[i]
+    vi = v[i]
+    ai = dv_dt[i]
+    ri = rho[i]
+    finite = wp.isfinite(xi) and wp.isfinite(vi) and wp.isfinite(ai) and wp.isfinite(ri)
+    if not finite:
+        stats[3] = 1.0
+        return
+    wp.atomic_max(stats, 0, wp.length(vi))
+    wp.atomic_max(stats, 1, wp.length(ai))
+    wp.atomic_max(stats, 2, wp.abs(ri / rho_ref - 1.0))
+    rel = xi - grid.origin
+    for k in range(3):
+        if grid.periodic[k] == 0 and (rel[k] < 0.0 or rel[k] > grid.extent[k]):
+            stats[4] = 1.0

@@ -1,0 +1,59 @@
+"""CellList: bins markers into cells, sorts them by cell and records each cell's range.
+
+The sort permutation is returned so that the caller reorders every marker attribute with it;
+cell-sorted data keeps the neighbours of a marker close in memory (coalesced on a GPU).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import warp as wp
+
+from .kernels import neighbours as nk
+
+
+class CellList:
+    """Cell grid over an axis-aligned box, cells at least ``min_cell_width`` wide.
+
+    origin, extent: the box [m]; periodic: per axis; min_cell_width: usually the kernel support
+    times a small margin [m]; capacity: number of markers; device: a Warp device.
+    """
+
+    def __init__(self, origin, extent, periodic, min_cell_width: float, capacity: int, device):
+        extent = np.asarray(extent, dtype=float)
+        dims = np.maximum(np.floor(extent / min_cell_width).astype(int), 1)
+        if math.prod(int(d) for d in dims) >= 2**31:
+            raise ValueError(f"the neighbour grid would have {math.prod(dims)} cells, more than an int32 indexes")
+        self.dims = tuple(int(d) for d in dims)
+        self.cell_width = extent / dims
+        self.capacity = capacity
+        self.device = device
+        n_cells = math.prod(self.dims)
+        grid = nk.CellGrid()
+        grid.origin = wp.vec3(*np.asarray(origin, dtype=float))
+        grid.extent = wp.vec3(*extent)
+        grid.inv_cell = wp.vec3(*(1.0 / self.cell_width))
+        grid.dims = wp.vec3i(*self.dims)
+        grid.periodic = wp.vec3i(*(int(p) for p in periodic))
+        grid.cell_start = wp.zeros(n_cells, dtype=wp.int32, device=device)
+        grid.cell_end = wp.zeros(n_cells, dtype=wp.int32, device=device)
+        self.grid = grid
+        self._keys = wp.zeros(2 * capacity, dtype=wp.int32, device=device)
+        self._order = wp.zeros(2 * capacity, dtype=wp.int32, device=device)
+        self._key_bits = max(1, int(n_cells - 1).bit_length())
+
+    def build(self, x: wp.array) -> wp.array:
+        """Bins positions ``x``; returns the permutation that sorts markers by cell.
+
+        After the caller applies it to the marker arrays, ``grid`` indexes the sorted order.
+        """
+        n = self.capacity
+        wp.launch(nk.compute_cell_keys, dim=n, inputs=[self.grid, x, self._keys, self._order], device=self.device)
+        wp.utils.radix_sort_pairs(self._keys, self._order, n, end_bit=self._key_bits)
+        self.grid.cell_start.zero_()
+        self.grid.cell_end.zero_()
+        wp.launch(nk.find_cell_ranges, dim=n, inputs=[self._keys, n, self.grid.cell_start, self.grid.cell_end],
+                  device=self.device)
+        return self._order[:n]

@@ -1,0 +1,104 @@
+"""Samples of a run's observables, gathered into an xarray.Dataset with CF-style attributes."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .config import BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
+from .geometry import FLUID, velocity_at
+
+
+def profile_axis(config: SimulationConfig) -> tuple[str, float, str]:
+    """(name, extent, long name) of the coordinate the velocity profile is binned along."""
+    d = config.domain
+    if isinstance(d, PipeDomain):
+        return "r", d.radius, "distance from the pipe axis"
+    if isinstance(d, (ChannelDomain, DuctDomain)):
+        return "y", d.width, "wall-normal coordinate y"
+    if isinstance(d, BoxDomain):
+        return "y", d.size[1], "coordinate y"
+    raise TypeError(f"unknown domain {d!r}")
+
+
+def profile_coordinate(config: SimulationConfig, positions: np.ndarray) -> np.ndarray:
+    """Each position's coordinate along the profile axis [m]."""
+    if isinstance(config.domain, PipeDomain):
+        return np.hypot(positions[:, 1], positions[:, 2])
+    return positions[:, 1]
+
+
+class Recorder:
+    """Accumulates samples of the fluid and builds the run's dataset.
+
+    Each sample: time, step, time step, kinetic energy, max |rho/rho0 - 1| and the mean x-velocity
+    of the fluid in bins across the channel or pipe, with the analytical laminar profile at the
+    bin centres where one exists (start-up from rest, or the steady profile for a steady start).
+    """
+
+    def __init__(self, config: SimulationConfig):
+        self.config = config
+        _, extent, _ = profile_axis(config)
+        bins = config.profile_bins or max(1, round(extent / config.spacing))
+        self.edges = np.linspace(0.0, extent, bins + 1)
+        self.centres = 0.5 * (self.edges[1:] + self.edges[:-1])
+        self.rows: list[dict] = []
+
+    def sample(self, *, time: float, step: int, time_step: float, state: dict[str, np.ndarray]) -> None:
+        fluid = state["kind"] == FLUID
+        v, m, rho = state["v"][fluid], state["mass"][fluid], state["rho"][fluid]
+        coord = profile_coordinate(self.config, state["x"][fluid])
+        which = np.digitize(coord, self.edges) - 1
+        inside = (which >= 0) & (which < len(self.centres))
+        counts = np.bincount(which[inside], minlength=len(self.centres))
+        sums = np.bincount(which[inside], weights=v[inside, 0], minlength=len(self.centres))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            profile = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+        self.rows.append(dict(
+            time=time, step=step, time_step=time_step,
+            kinetic_energy=float(0.5 * np.sum(m * np.sum(v.astype(np.float64) ** 2, axis=1))),
+            max_density_deviation=float(np.max(np.abs(rho / self.config.fluid.density - 1.0))),
+            velocity_profile=profile,
+        ))
+
+    def _analytic_profile(self, times: np.ndarray) -> np.ndarray | None:
+        centres = np.zeros((len(self.centres), 3))
+        name, _, _ = profile_axis(self.config)
+        if isinstance(self.config.domain, DuctDomain):
+            centres[:, 2] = self.config.domain.width / 2
+        centres[:, 1] = self.centres
+        steady_start = self.config.initial_velocity == "steady"
+        rows = [velocity_at(self.config, centres, np.inf if steady_start else t) for t in times]
+        if any(r is None for r in rows):
+            return None
+        return np.stack(rows)
+
+    def dataset(self, attrs: dict) -> xr.Dataset:
+        """The samples so far, with ``attrs`` added to the dataset's attributes."""
+        times = np.array([r["time"] for r in self.rows])
+        name, _, long_name = profile_axis(self.config)
+        coords = {
+            "time": ("time", times, {"units": "s", "long_name": "simulated time"}),
+            "profile_bin": ("profile_bin", np.arange(len(self.centres))),
+            "profile_coordinate": ("profile_bin", self.centres,
+                                   {"units": "m", "long_name": f"{long_name} at the bin centre", "axis_name": name}),
+        }
+
+        def series(key, units, long_name):
+            return ("time", np.array([r[key] for r in self.rows]), {"units": units, "long_name": long_name})
+
+        data = {
+            "step": series("step", "1", "time steps taken"),
+            "time_step": series("time_step", "s", "time step in use"),
+            "kinetic_energy": series("kinetic_energy", "J", "kinetic energy of the fluid"),
+            "max_density_deviation": series("max_density_deviation", "1", "max |rho/rho0 - 1| over fluid markers"),
+            "velocity_profile": (("time", "profile_bin"), np.stack([r["velocity_profile"] for r in self.rows]),
+                                 {"units": "m s-1", "long_name": f"mean x-velocity of the fluid in bins of {name}"}),
+        }
+        analytic = self._analytic_profile(times)
+        if analytic is not None:
+            data["analytic_velocity_profile"] = (
+                ("time", "profile_bin"), analytic,
+                {"units": "m s-1", "long_name": "analytical laminar x-velocity at the bin centre"},
+            )
+        return xr.Dataset(data, coords=coords, attrs=attrs)

@@ -1,0 +1,98 @@
+"""Marker arrays on the device: the integrated state, its cell-sorted order, and per-step scratch."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+import warp as wp
+
+from .geometry import MarkerSet
+from .kernels.neighbours import gather
+
+#: Attributes that follow a marker when the arrays are reordered by cell.
+SORTED_FIELDS = ("x", "v", "rho", "mass", "kind", "marker_id", "surface_normal", "surface_depth")
+
+
+@dataclass
+class DeviceMarkers:
+    """Structure-of-arrays marker storage.
+
+    x [m], v [m/s], rho [kg/m^3], mass [kg], kind, marker_id (the index in the initial MarkerSet),
+    and for boundary markers surface_normal (into the fluid) and surface_depth (behind the
+    surface) [m]: the persistent state, kept sorted by cell. pressure [Pa] and boundary_accel
+    [m/s^2] are set for every force evaluation; x0, v0, rho0 hold the state at the
+    start of the step; transport_velocity (XSPH, Eq. 10), drho_dt, dv_dt are the stage's rates.
+    """
+
+    x: wp.array
+    v: wp.array
+    rho: wp.array
+    mass: wp.array
+    kind: wp.array
+    marker_id: wp.array
+    surface_normal: wp.array
+    surface_depth: wp.array
+    pressure: wp.array
+    boundary_accel: wp.array
+    x0: wp.array
+    v0: wp.array
+    rho0: wp.array
+    transport_velocity: wp.array
+    drho_dt: wp.array
+    dv_dt: wp.array
+    scratch: dict
+
+    @classmethod
+    def from_markers(cls, m: MarkerSet, density: float, device) -> "DeviceMarkers":
+        n = m.count
+
+        def vec(a):
+            return wp.array(np.asarray(a, dtype=np.float32), dtype=wp.vec3, device=device)
+
+        def zeros(dtype):
+            return wp.zeros(n, dtype=dtype, device=device)
+
+        state = dict(
+            x=vec(m.positions),
+            v=vec(m.velocities),
+            rho=wp.array(np.full(n, density, dtype=np.float32), dtype=float, device=device),
+            mass=wp.array(m.masses.astype(np.float32), dtype=float, device=device),
+            kind=wp.array(m.kinds.astype(np.int32), dtype=wp.int32, device=device),
+            marker_id=wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=device),
+            surface_normal=vec(m.normals),
+            surface_depth=wp.array(m.depths.astype(np.float32), dtype=float, device=device),
+        )
+        scratch = {name: wp.empty_like(state[name]) for name in SORTED_FIELDS}
+        return cls(
+            **state,
+            pressure=zeros(float),
+            boundary_accel=zeros(wp.vec3),
+            x0=zeros(wp.vec3),
+            v0=zeros(wp.vec3),
+            rho0=zeros(float),
+            transport_velocity=zeros(wp.vec3),
+            drho_dt=zeros(float),
+            dv_dt=zeros(wp.vec3),
+            scratch=scratch,
+        )
+
+    @property
+    def count(self) -> int:
+        return self.x.shape[0]
+
+    def reorder(self, order: wp.array) -> None:
+        """Applies the permutation ``order`` to every sorted field (double-buffered)."""
+        for name in SORTED_FIELDS:
+            src, dst = getattr(self, name), self.scratch[name]
+            wp.launch(gather, dim=self.count, inputs=[src, order, dst], device=src.device)
+            setattr(self, name, dst)
+            self.scratch[name] = src
+
+    def to_numpy(self) -> dict[str, np.ndarray]:
+        """Host copies of the state, in the initial marker order (by marker_id)."""
+        ids = self.marker_id.numpy()
+        inverse = np.empty_like(ids)
+        inverse[ids] = np.arange(len(ids))
+        names = [f.name for f in fields(self) if f.name not in ("scratch", "marker_id")]
+        return {name: getattr(self, name).numpy()[inverse] for name in names}

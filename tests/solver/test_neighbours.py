@@ -1,0 +1,74 @@
+"""The cell list finds exactly the brute-force neighbour sets, across periodic faces and at negative coordinates."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from solver.kernels.neighbours import CellGrid, cell_of, separation, stencil_cell
+from solver.neighbours import CellList
+
+MAX_NEIGHBOURS = 256
+
+
+@wp.kernel
+def _neighbour_lists(grid: CellGrid, x: wp.array(dtype=wp.vec3), radius: float, ids: wp.array(dtype=wp.int32),
+                     lists: wp.array2d(dtype=wp.int32), counts: wp.array(dtype=wp.int32)):
+    i = wp.tid()
+    home = cell_of(grid, x[i])
+    n = int(0)
+    for k in range(27):
+        cell = stencil_cell(grid, home, k)
+        if cell < 0:
+            continue
+        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
+            if j != i and wp.length(separation(grid, x[i], x[j])) < radius:
+                if n < MAX_NEIGHBOURS:
+                    lists[i, n] = ids[j]
+                n += 1
+    counts[i] = n
+
+
+def _brute_force(points, origin, extent, periodic, radius):
+    d = points[:, None, :] - points[None, :, :]
+    for k in range(3):
+        if periodic[k]:
+            d[..., k] -= extent[k] * np.round(d[..., k] / extent[k])
+    dist = np.linalg.norm(d, axis=2)
+    np.fill_diagonal(dist, np.inf)
+    return [set(np.nonzero(row < radius)[0]) for row in dist]
+
+
+@pytest.mark.parametrize("periodic", [(True, False, False), (True, False, True), (True, True, True)])
+def test_neighbour_sets_match_brute_force(periodic, device):
+    rng = np.random.default_rng(7)
+    radius = 0.3
+    origin = np.array([-1.3, -0.9, -2.0])       # negative coordinates on every axis
+    extent = np.array([1.0, 1.8, 1.05])          # 3 cells at the periodic minimum along x
+    n = 900
+    points = origin + rng.uniform(0, 1, (n, 3)) * extent
+    points[:60, 0] = origin[0] + rng.choice([1e-6, extent[0] - 1e-6], 60)   # hugging the periodic faces
+    points[60:120, 2] = origin[2] + rng.choice([1e-6, extent[2] - 1e-6], 60)
+    cells = CellList(origin, extent, periodic, radius, n, device)
+    x = wp.array(points.astype(np.float32), dtype=wp.vec3, device=device)
+    order = cells.build(x).numpy()
+    xs = wp.array(points[order].astype(np.float32), dtype=wp.vec3, device=device)
+    lists = wp.full((n, MAX_NEIGHBOURS), -1, dtype=wp.int32, device=device)
+    counts = wp.zeros(n, dtype=wp.int32, device=device)
+    wp.launch(_neighbour_lists, dim=n, inputs=[cells.grid, xs, radius, wp.array(order, dtype=wp.int32, device=device),
+                                               lists, counts], device=device)
+    counts, lists = counts.numpy(), lists.numpy()
+    expected = _brute_force(points.astype(np.float32).astype(np.float64), origin, extent, periodic, radius)
+    assert counts.max() < MAX_NEIGHBOURS
+    crossing = 0
+    for k, i in enumerate(order):
+        found = set(lists[k, : counts[k]])
+        assert len(found) == counts[k], "a neighbour was visited twice"
+        assert found == expected[i], f"marker {i}: cell list and brute force differ"
+        crossing += any(abs(points[i, 0] - points[j, 0]) > radius for j in found)
+    assert crossing > 0, "the test must exercise pairs across the periodic x faces"
+
+
+def test_cells_are_at_least_the_requested_width(device):
+    cells = CellList(np.zeros(3), np.array([1.0, 0.95, 2.0]), (True, False, True), 0.3, 10, device)
+    assert cells.dims == (3, 3, 6)
+    assert np.all(cells.cell_width >= 0.3)
