@@ -14,16 +14,23 @@ import warp as wp
 from .kernels import neighbours as nk
 
 
-class CellList:
-    """Cell grid over an axis-aligned box, cells at least ``min_cell_width`` wide.
+#: Cells per search radius by default. 1 is the classic 27-cell stencil; 2 (cells half a support
+#: wide, 125 of them) visits 42% fewer candidates and measured 20% faster per step on one CPU core.
+DEFAULT_REACH = 2
 
-    origin, extent: the box [m]; periodic: per axis; min_cell_width: usually the kernel support
-    times a small margin [m]; capacity: number of markers; device: a Warp device.
+
+class CellList:
+    """Cell grid over an axis-aligned box for neighbours within ``search_radius``.
+
+    origin, extent: the box [m]; periodic: per axis; search_radius: usually the kernel support
+    times a small margin [m]; capacity: number of markers; device: a Warp device; reach: cells per
+    search radius (cells at least search_radius / reach wide, (2 reach + 1)^3 of them visited).
     """
 
-    def __init__(self, origin, extent, periodic, min_cell_width: float, capacity: int, device):
+    def __init__(self, origin, extent, periodic, search_radius: float, capacity: int, device,
+                 reach: int = DEFAULT_REACH):
         extent = np.asarray(extent, dtype=float)
-        dims = np.maximum(np.floor(extent / min_cell_width).astype(int), 1)
+        dims = np.maximum(np.floor(extent * reach / search_radius).astype(int), 1)
         if math.prod(int(d) for d in dims) >= 2**31:
             raise ValueError(f"the neighbour grid would have {math.prod(dims)} cells, more than an int32 indexes")
         self.dims = tuple(int(d) for d in dims)
@@ -37,9 +44,11 @@ class CellList:
         grid.inv_cell = wp.vec3(*(1.0 / self.cell_width))
         grid.dims = wp.vec3i(*self.dims)
         grid.periodic = wp.vec3i(*(int(p) for p in periodic))
-        grid.cell_start = wp.zeros(n_cells, dtype=wp.int32, device=device)
-        grid.cell_end = wp.zeros(n_cells, dtype=wp.int32, device=device)
+        grid.reach = reach
+        grid.segments = 2 * (2 * reach + 1) ** 2
+        grid.cell_start = wp.zeros(n_cells + 1, dtype=wp.int32, device=device)
         self.grid = grid
+        self._counts = wp.zeros(n_cells + 1, dtype=wp.int32, device=device)
         self._keys = wp.zeros(2 * capacity, dtype=wp.int32, device=device)
         self._order = wp.zeros(2 * capacity, dtype=wp.int32, device=device)
         self._key_bits = max(1, int(n_cells - 1).bit_length())
@@ -52,8 +61,7 @@ class CellList:
         n = self.capacity
         wp.launch(nk.compute_cell_keys, dim=n, inputs=[self.grid, x, self._keys, self._order], device=self.device)
         wp.utils.radix_sort_pairs(self._keys, self._order, n, end_bit=self._key_bits)
-        self.grid.cell_start.zero_()
-        self.grid.cell_end.zero_()
-        wp.launch(nk.find_cell_ranges, dim=n, inputs=[self._keys, n, self.grid.cell_start, self.grid.cell_end],
-                  device=self.device)
+        self._counts.zero_()
+        wp.launch(nk.count_cells, dim=n, inputs=[self._keys, self._counts], device=self.device)
+        wp.utils.array_scan(self._counts, self.grid.cell_start, inclusive=False)
         return self._order[:n]

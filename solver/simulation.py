@@ -17,7 +17,7 @@ from .config import CELL_MARGIN, BoxDomain, ChannelDomain, DuctDomain, PipeDomai
 from .geometry import FLUID, build_markers
 from .integrator import EVALUATIONS_PER_STEP, FluidIntegrator
 from .kernels import sph
-from .neighbours import CellList
+from .neighbours import DEFAULT_REACH, CellList
 from .observe import Recorder
 from .state import DeviceMarkers
 
@@ -106,10 +106,11 @@ class Simulation:
     """A run of ``config`` on ``device`` ("cpu", "cuda:N", or None for the first GPU if any).
 
     ``run()`` advances to ``config.time.end_time`` and returns the sampled observables. The same
-    config on the CPU gives the same result every time.
+    config on the CPU gives the same result every time. neighbour_reach: neighbour cells per
+    kernel support (a speed setting; results agree to round-off).
     """
 
-    def __init__(self, config: SimulationConfig, device: str | None = None):
+    def __init__(self, config: SimulationConfig, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH):
         self.config = config
         self.device = resolve_device(device)
         markers = build_markers(config)
@@ -117,7 +118,7 @@ class Simulation:
         self.boundary_count = markers.count - self.fluid_count
         self.markers = DeviceMarkers.from_markers(markers, config.fluid.density, self.device)
         self.cells = CellList(markers.origin, markers.extent, markers.periodic,
-                              CELL_MARGIN * config.kernel_support, markers.count, self.device)
+                              CELL_MARGIN * config.kernel_support, markers.count, self.device, reach=neighbour_reach)
         self.integrator = FluidIntegrator(self.markers, self.cells, sph_params(config), self.device)
         self._stats = wp.zeros(5, dtype=float, device=self.device)
         self.time = 0.0

@@ -1,8 +1,14 @@
-"""Shared test settings: every solver test runs on the CPU so that results do not depend on a GPU."""
+"""Shared test settings.
+
+Solver tests run on the CPU by default, so that CI needs no GPU. PINCH_TEST_DEVICE=cuda:0 runs the
+same tests (the same kernels) on a GPU.
+"""
+
+import os
 
 import pytest
 
 
 @pytest.fixture(scope="session")
 def device() -> str:
-    return "cpu"
+    return os.environ.get("PINCH_TEST_DEVICE", "cpu")

@@ -1,9 +1,12 @@
 """Cell-list neighbour search with periodic minimum image (Warp functions and kernels only).
 
-Markers are binned into cubic cells at least one kernel support wide, sorted by cell, and each
-marker visits the 27 cells around its own. Periodic axes wrap cell indices and separations
-(minimum image); wall-bounded axes clamp. A periodic axis must hold at least 3 cells so that the
-27 stencil cells are distinct (SimulationConfig checks this).
+Markers are binned into cubic cells and sorted by cell (x fastest). With cells at least
+1/``reach`` of the kernel support wide, a marker's neighbours lie in the (2 reach + 1)^3 cells
+around its own, visited as (2 reach + 1)^2 rows along x: the cells of a row are consecutive in the
+sorted order, so a row is one contiguous index range, split in two only where it wraps across a
+periodic x face. Periodic axes wrap cell indices and separations (minimum image); wall-bounded
+axes clamp. A periodic axis must hold at least 2 reach + 1 cells so that the stencil's cells are
+distinct (SimulationConfig's 3-support minimum guarantees it).
 """
 
 from typing import Any
@@ -19,8 +22,10 @@ class CellGrid:
     """The cell grid of one domain.
 
     origin: lower corner of the box [m]; extent: box size [m]; inv_cell: 1 / cell width [1/m];
-    dims: cells per axis; periodic: 1 on periodic axes; cell_start, cell_end: index range of each
-    cell's markers in the sorted arrays (start == end for an empty cell).
+    dims: cells per axis; periodic: 1 on periodic axes; reach: stencil half-width in cells;
+    segments: index ranges per stencil, 2 (2 reach + 1)^2; cell_start: for each flat cell index c,
+    the first sorted index of its markers, with one extra entry so that cell c's markers are
+    cell_start[c] .. cell_start[c + 1] - 1 (empty cells included).
     """
 
     origin: wp.vec3
@@ -28,8 +33,9 @@ class CellGrid:
     inv_cell: wp.vec3
     dims: wp.vec3i
     periodic: wp.vec3i
+    reach: int
+    segments: int
     cell_start: wp.array(dtype=wp.int32)
-    cell_end: wp.array(dtype=wp.int32)
 
 
 @wp.func
@@ -54,21 +60,52 @@ def _wrap_cell(c: int, n: int, periodic: int) -> int:
 
 
 @wp.func
-def stencil_cell(grid: CellGrid, c: wp.vec3i, k: int) -> int:
-    """Flat index of the k-th (0..26) cell of the 3x3x3 stencil around cell c; -1 if it does not exist."""
-    cx = _wrap_cell(c[0] + k % 3 - 1, grid.dims[0], grid.periodic[0])
-    cy = _wrap_cell(c[1] + (k // 3) % 3 - 1, grid.dims[1], grid.periodic[1])
-    cz = _wrap_cell(c[2] + k // 9 - 1, grid.dims[2], grid.periodic[2])
-    if cx < 0 or cy < 0 or cz < 0:
-        return -1
-    return (cz * grid.dims[1] + cy) * grid.dims[0] + cx
+def stencil_segment(grid: CellGrid, c: wp.vec3i, s: int) -> wp.vec2i:
+    """Sorted index range [begin, end) of piece s % 2 of row s // 2 of the stencil around cell c.
+
+    Row k covers the cells (c.x - reach .. c.x + reach, c.y + dy, c.z + dz); it is empty if that
+    y or z lies outside a bounded axis, and its second piece is empty unless it wraps across x.
+    """
+    width = 2 * grid.reach + 1
+    row = s // 2
+    piece = s % 2
+    cy = _wrap_cell(c[1] + row % width - grid.reach, grid.dims[1], grid.periodic[1])
+    cz = _wrap_cell(c[2] + row // width - grid.reach, grid.dims[2], grid.periodic[2])
+    if cy < 0 or cz < 0:
+        return wp.vec2i(0, 0)
+    nx = grid.dims[0]
+    lo = c[0] - grid.reach
+    hi = c[0] + grid.reach
+    if grid.periodic[0] == 1 and lo < 0:
+        if piece == 0:
+            lo = lo + nx
+            hi = nx - 1
+        else:
+            lo = 0
+    elif grid.periodic[0] == 1 and hi >= nx:
+        if piece == 0:
+            hi = nx - 1
+        else:
+            lo = 0
+            hi = hi - nx
+    elif piece == 1:
+        return wp.vec2i(0, 0)
+    else:
+        lo = wp.max(lo, 0)
+        hi = wp.min(hi, nx - 1)
+    base = (cz * grid.dims[1] + cy) * nx
+    return wp.vec2i(grid.cell_start[base + lo], grid.cell_start[base + hi + 1])
 
 
 @wp.func
 def _min_image(d: float, length: float, periodic: int) -> float:
-    if periodic == 0:
-        return d
-    return d - length * wp.round(d / length)
+    """Nearest periodic image of a separation d with |d| < length (positions lie in the box)."""
+    if periodic == 1:
+        if d > 0.5 * length:
+            return d - length
+        if d < -0.5 * length:
+            return d + length
+    return d
 
 
 @wp.func
@@ -103,15 +140,9 @@ def compute_cell_keys(grid: CellGrid, x: wp.array(dtype=wp.vec3), keys: wp.array
 
 
 @wp.kernel
-def find_cell_ranges(keys: wp.array(dtype=wp.int32), count: int, cell_start: wp.array(dtype=wp.int32),
-                     cell_end: wp.array(dtype=wp.int32)):
-    """Start and end of each cell's run of markers in the sorted key array (cells zeroed before)."""
-    i = wp.tid()
-    key = keys[i]
-    if i == 0 or keys[i - 1] != key:
-        cell_start[key] = i
-    if i == count - 1 or keys[i + 1] != key:
-        cell_end[key] = i + 1
+def count_cells(keys: wp.array(dtype=wp.int32), counts: wp.array(dtype=wp.int32)):
+    """Markers per cell (counts zeroed before); an exclusive scan of it gives cell_start."""
+    wp.atomic_add(counts, keys[wp.tid()], 1)
 
 
 @wp.kernel

@@ -15,7 +15,7 @@ import warp as wp
 # Forward-only kernels: no adjoints are compiled (half the compile time).
 wp.set_module_options({"enable_backward": False})
 
-from .neighbours import CellGrid, cell_of, separation, stencil_cell, wrap_position
+from .neighbours import CellGrid, cell_of, separation, stencil_segment, wrap_position
 
 FLUID = wp.constant(0)
 WALL = wp.constant(1)
@@ -115,18 +115,16 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array
     sum_pw = float(0.0)
     sum_rxw = wp.vec3(0.0)
     home = cell_of(grid, xi)
-    for k in range(27):
-        cell = stencil_cell(grid, home, k)
-        if cell < 0:
-            continue
-        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
+    for s in range(grid.segments):
+        seg = stencil_segment(grid, home, s)
+        for j in range(seg[0], seg[1]):
             if kind[j] != FLUID:
                 continue
             xij = separation(grid, xi, x[j])
-            r = wp.length(xij)
-            if r >= params.support:
+            r2 = wp.dot(xij, xij)
+            if r2 >= params.support * params.support:
                 continue
-            w = kernel_value(r, params)
+            w = kernel_value(wp.sqrt(r2), params)
             sum_w += w
             sum_pw += pressure[j] * w
             sum_rxw += xij * (rho[j] * w)
@@ -156,15 +154,14 @@ def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtyp
     rhoi = rho[i]
     dv = wp.vec3(0.0)
     home = cell_of(grid, xi)
-    for k in range(27):
-        cell = stencil_cell(grid, home, k)
-        if cell < 0:
-            continue
-        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
-            r = wp.length(separation(grid, xi, x[j]))
-            if r >= params.support:
+    for s in range(grid.segments):
+        seg = stencil_segment(grid, home, s)
+        for j in range(seg[0], seg[1]):
+            xij = separation(grid, xi, x[j])
+            r2 = wp.dot(xij, xij)
+            if r2 >= params.support * params.support:
                 continue
-            dv += (v[j] - vi) * (mass[j] * kernel_value(r, params) / (0.5 * (rhoi + rho[j])))
+            dv += (v[j] - vi) * (mass[j] * kernel_value(wp.sqrt(r2), params) / (0.5 * (rhoi + rho[j])))
     transport_velocity[i] = vi + params.xsph * dv
 
 
@@ -184,15 +181,14 @@ def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), rho: wp.array(dt
     num = float(0.0)
     den = float(0.0)
     home = cell_of(grid, xi)
-    for k in range(27):
-        cell = stencil_cell(grid, home, k)
-        if cell < 0:
-            continue
-        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
-            r = wp.length(separation(grid, xi, x[j]))
-            if r >= params.support:
+    for s in range(grid.segments):
+        seg = stencil_segment(grid, home, s)
+        for j in range(seg[0], seg[1]):
+            xij = separation(grid, xi, x[j])
+            r2 = wp.dot(xij, xij)
+            if r2 >= params.support * params.support:
                 continue
-            mw = mass[j] * kernel_value(r, params)
+            mw = mass[j] * kernel_value(wp.sqrt(r2), params)
             num += mw
             den += mw / rho[j]
     rho_out[i] = num / den
@@ -221,11 +217,9 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp
     drho = float(0.0)
     acc = wp.vec3(0.0)
     home = cell_of(grid, xi)
-    for k in range(27):
-        cell = stencil_cell(grid, home, k)
-        if cell < 0:
-            continue
-        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
+    for s in range(grid.segments):
+        seg = stencil_segment(grid, home, s)
+        for j in range(seg[0], seg[1]):
             xij = separation(grid, xi, x[j])
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support or j == i:

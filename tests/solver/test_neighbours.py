@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from solver.kernels.neighbours import CellGrid, cell_of, separation, stencil_cell
+from solver.kernels.neighbours import CellGrid, cell_of, separation, stencil_segment
 from solver.neighbours import CellList
 
 MAX_NEIGHBOURS = 256
@@ -16,11 +16,9 @@ def _neighbour_lists(grid: CellGrid, x: wp.array(dtype=wp.vec3), radius: float, 
     i = wp.tid()
     home = cell_of(grid, x[i])
     n = int(0)
-    for k in range(27):
-        cell = stencil_cell(grid, home, k)
-        if cell < 0:
-            continue
-        for j in range(grid.cell_start[cell], grid.cell_end[cell]):
+    for s in range(grid.segments):
+        seg = stencil_segment(grid, home, s)
+        for j in range(seg[0], seg[1]):
             if j != i and wp.length(separation(grid, x[i], x[j])) < radius:
                 if n < MAX_NEIGHBOURS:
                     lists[i, n] = ids[j]
@@ -38,8 +36,9 @@ def _brute_force(points, origin, extent, periodic, radius):
     return [set(np.nonzero(row < radius)[0]) for row in dist]
 
 
+@pytest.mark.parametrize("reach", [1, 2])
 @pytest.mark.parametrize("periodic", [(True, False, False), (True, False, True), (True, True, True)])
-def test_neighbour_sets_match_brute_force(periodic, device):
+def test_neighbour_sets_match_brute_force(periodic, reach, device):
     rng = np.random.default_rng(7)
     radius = 0.3
     origin = np.array([-1.3, -0.9, -2.0])       # negative coordinates on every axis
@@ -48,7 +47,7 @@ def test_neighbour_sets_match_brute_force(periodic, device):
     points = origin + rng.uniform(0, 1, (n, 3)) * extent
     points[:60, 0] = origin[0] + rng.choice([1e-6, extent[0] - 1e-6], 60)   # hugging the periodic faces
     points[60:120, 2] = origin[2] + rng.choice([1e-6, extent[2] - 1e-6], 60)
-    cells = CellList(origin, extent, periodic, radius, n, device)
+    cells = CellList(origin, extent, periodic, radius, n, device, reach=reach)
     x = wp.array(points.astype(np.float32), dtype=wp.vec3, device=device)
     order = cells.build(x).numpy()
     xs = wp.array(points[order].astype(np.float32), dtype=wp.vec3, device=device)
@@ -68,7 +67,8 @@ def test_neighbour_sets_match_brute_force(periodic, device):
     assert crossing > 0, "the test must exercise pairs across the periodic x faces"
 
 
-def test_cells_are_at_least_the_requested_width(device):
-    cells = CellList(np.zeros(3), np.array([1.0, 0.95, 2.0]), (True, False, True), 0.3, 10, device)
-    assert cells.dims == (3, 3, 6)
-    assert np.all(cells.cell_width >= 0.3)
+@pytest.mark.parametrize("reach, dims", [(1, (3, 3, 6)), (2, (6, 6, 13))])
+def test_cells_are_at_least_radius_over_reach_wide(reach, dims, device):
+    cells = CellList(np.zeros(3), np.array([1.0, 0.95, 2.0]), (True, False, True), 0.3, 10, device, reach=reach)
+    assert cells.dims == dims
+    assert np.all(cells.cell_width >= 0.3 / reach)

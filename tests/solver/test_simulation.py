@@ -71,3 +71,17 @@ def test_broken_state_is_caught_at_the_next_health_check(poison, cause, device):
         sim.markers.x.assign(x)
     with pytest.raises(SimulationDiverged, match=cause):
         sim.run()
+
+
+def test_neighbour_reach_changes_only_round_off(device):
+    """Cells of half a support (reach 2) and of a whole support (reach 1) find the same pairs; over
+    ten steps the states agree to float32 round-off."""
+    config = short(jitter=0.05, seed=2)
+    a, b = Simulation(config, device=device, neighbour_reach=1), Simulation(config, device=device, neighbour_reach=2)
+    for _ in range(10):
+        a.step()
+        b.step()
+    sa, sb = a.state(), b.state()
+    np.testing.assert_allclose(sa["x"], sb["x"], rtol=0, atol=1e-6 * config.spacing)
+    np.testing.assert_allclose(sa["v"], sb["v"], rtol=0, atol=1e-5 * np.abs(sa["v"]).max())
+    np.testing.assert_allclose(sa["rho"], sb["rho"], rtol=1e-6)
