@@ -10,6 +10,7 @@ import warp as _wp
 _wp.config.log_level = _wp.LOG_WARNING
 
 from .config import (
+    BodyConfig,
     BoxDomain,
     ChannelDomain,
     DuctDomain,
@@ -23,7 +24,7 @@ from .dimensionless import body_force_for_reynolds, laminar_max_velocity, lamina
 from .simulation import Simulation, SimulationDiverged
 
 __all__ = [
-    "BoxDomain", "ChannelDomain", "DuctDomain", "FluidConfig", "HealthConfig", "PipeDomain",
+    "BodyConfig", "BoxDomain", "ChannelDomain", "DuctDomain", "FluidConfig", "HealthConfig", "PipeDomain",
     "SimulationConfig", "TimeConfig", "Simulation", "SimulationDiverged",
     "body_force_for_reynolds", "laminar_max_velocity", "laminar_mean_velocity", "reynolds_number",
 ]

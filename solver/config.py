@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import numpy as np
+
 #: Fewest fluid markers across the narrowest wall-bounded dimension that the solver accepts.
 MIN_MARKERS_ACROSS = 8
 
@@ -172,6 +174,51 @@ class HealthConfig:
 
 
 INITIAL_VELOCITIES = ("rest", "steady")
+BODY_MOTIONS = ("free", "no_rotation", "fixed")
+
+#: Fewest marker spacings per body radius (the smallest semi-axis) the solver accepts.
+MIN_MARKERS_PER_BODY_RADIUS = 2.0
+
+
+@dataclass(frozen=True)
+class BodyConfig:
+    """A rigid body in the flow (paper sections 2.2-2.4).
+
+    shape: "sphere", "ellipsoid" or "cylinder" (see solver.shapes; a cylinder's axis is z and it
+    spans a channel's periodic depth); radii: semi-axes along the body's own x, y, z [m] (all
+    equal for a sphere or a cylinder); position: centre [m]; orientation: unit quaternion
+    (x, y, z, w) taking body-frame vectors to the world frame;
+    velocity [m/s], angular_velocity [rad/s]: initial values, world frame; None takes the initial
+    flow's velocity at the centre and half its vorticity there (a body moving with the fluid);
+    motion: "free", "no_rotation" (angular velocity held at zero) or "fixed" (held in place; it
+    reports the hydrodynamic force and torque); density: [kg/m^3], None for the fluid's
+    (neutrally buoyant).
+    """
+
+    shape: str
+    radii: tuple[float, float, float]
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    velocity: tuple[float, float, float] | None = None
+    angular_velocity: tuple[float, float, float] | None = None
+    motion: str = "free"
+    density: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("radii", "position", "orientation", "velocity", "angular_velocity"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, tuple(float(c) for c in value))
+
+    @classmethod
+    def sphere(cls, radius: float, position, **kwargs) -> "BodyConfig":
+        """A sphere of ``radius`` [m] centred at ``position`` [m]."""
+        return cls(shape="sphere", radii=(radius, radius, radius), position=position, **kwargs)
+
+    @classmethod
+    def cylinder(cls, radius: float, position, **kwargs) -> "BodyConfig":
+        """A circular cylinder of ``radius`` [m] along z through ``position`` [m]."""
+        return cls(shape="cylinder", radii=(radius, radius, radius), position=position, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -185,7 +232,8 @@ class SimulationConfig:
     initial_velocity: "rest" (fluid at rest) or "steady" (the analytical steady laminar profile);
     profile_bins: bins of the sampled velocity profile (None: one per marker layer);
     seed: seed of the run's random numbers; jitter: amplitude of a uniform random displacement of
-    the initial fluid markers, as a fraction of dx [1].
+    the initial fluid markers, as a fraction of dx [1];
+    bodies: the rigid bodies; lubrication_cutoff: Delta_c of Eqs. 18-19 [m] (None: one spacing).
     """
 
     domain: Domain
@@ -199,9 +247,12 @@ class SimulationConfig:
     profile_bins: int | None = None
     seed: int = 0
     jitter: float = 0.0
+    bodies: tuple[BodyConfig, ...] = ()
+    lubrication_cutoff: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "body_force", tuple(float(c) for c in self.body_force))
+        object.__setattr__(self, "bodies", tuple(self.bodies))
         if isinstance(self.domain, BoxDomain):
             object.__setattr__(self.domain, "size", tuple(float(c) for c in self.domain.size))
         _validate(self)
@@ -221,6 +272,11 @@ class SimulationConfig:
     def wall_layers(self) -> int:
         """Layers of wall markers: enough to fill one kernel support."""
         return math.ceil(self.kernel_support / self.spacing - 1e-9)
+
+    @property
+    def lubrication_range(self) -> float:
+        """Delta_c, the gap below which lubrication acts [m]."""
+        return self.spacing if self.lubrication_cutoff is None else self.lubrication_cutoff
 
     @property
     def reference_velocity(self) -> float:
@@ -259,6 +315,8 @@ class SimulationConfig:
                 data[name] = _build(part, _require(data, name, dict, name), name)
         if "body_force" in data:
             data["body_force"] = tuple(data["body_force"])
+        if "bodies" in data:
+            data["bodies"] = tuple(_build(BodyConfig, b, f"bodies[{k}]") for k, b in enumerate(data["bodies"]))
         return _build(cls, data, "")
 
     @classmethod
@@ -331,6 +389,9 @@ def _validate(c: SimulationConfig) -> None:
     _positive("health.max_time_step_ratio", h.max_time_step_ratio)
 
     _validate_domain(c)
+    if c.lubrication_cutoff is not None:
+        _positive("lubrication_cutoff", c.lubrication_cutoff)
+    _validate_bodies(c)
     if c.fluid.reference_velocity is None and not c.reference_velocity > 0:
         _fail(
             "fluid.reference_velocity",
@@ -376,3 +437,97 @@ def _validate_domain(c: SimulationConfig) -> None:
             periodic_extent(f"domain.size.{axis}", length)
     else:
         _fail("domain", f"must be one of {', '.join(DOMAIN_KINDS)} domains", d)
+
+
+def _validate_bodies(c: SimulationConfig) -> None:
+    from . import shapes
+
+    d, dx = c.domain, c.spacing
+    for k, b in enumerate(c.bodies):
+        path = f"bodies[{k}]"
+        if not isinstance(b, BodyConfig):
+            _fail(path, "must be a BodyConfig", b)
+        if b.shape not in shapes.SHAPES:
+            _fail(f"{path}.shape", f"must be one of {', '.join(shapes.SHAPES)}", b.shape)
+        if len(b.radii) != 3 or not all(math.isfinite(r) and r > 0 for r in b.radii):
+            _fail(f"{path}.radii", "must be three finite semi-axes > 0 [m]", b.radii)
+        if b.shape in ("sphere", "cylinder") and max(b.radii) - min(b.radii) > 1e-12 * max(b.radii):
+            _fail(f"{path}.radii", f"must be equal for a {b.shape}", b.radii)
+        if min(b.radii) / dx < MIN_MARKERS_PER_BODY_RADIUS:
+            _fail(f"{path}.radii", f"the smallest semi-axis must span at least {MIN_MARKERS_PER_BODY_RADIUS:g} "
+                                   f"marker spacings ({MIN_MARKERS_PER_BODY_RADIUS * dx:.4g} m)", b.radii)
+        if b.shape == "cylinder" and not isinstance(d, ChannelDomain):
+            _fail(f"{path}.shape", "a cylinder spans the periodic depth of a channel domain only", b.shape)
+        if len(b.position) != 3 or not all(math.isfinite(p) for p in b.position):
+            _fail(f"{path}.position", "must be three finite coordinates [m]", b.position)
+        norm = math.sqrt(sum(q * q for q in b.orientation)) if len(b.orientation) == 4 else 0.0
+        if abs(norm - 1.0) > 1e-6:
+            _fail(f"{path}.orientation", "must be a unit quaternion (x, y, z, w)", b.orientation)
+        if b.shape == "cylinder" and max(abs(b.orientation[0]), abs(b.orientation[1])) > 1e-9:
+            _fail(f"{path}.orientation", "a cylinder may rotate about z only (its axis)", b.orientation)
+        for name in ("velocity", "angular_velocity"):
+            value = getattr(b, name)
+            if value is not None and (len(value) != 3 or not all(math.isfinite(v) for v in value)):
+                _fail(f"{path}.{name}", "must be three finite components or None", value)
+        if b.motion not in BODY_MOTIONS:
+            _fail(f"{path}.motion", f"must be one of {', '.join(BODY_MOTIONS)}", b.motion)
+        if b.density is not None:
+            _positive(f"{path}.density", b.density)
+        _validate_body_fits(c, k, b)
+    _validate_body_overlaps(c)
+
+
+def _validate_body_fits(c: SimulationConfig, k: int, b: BodyConfig) -> None:
+    """The body lies inside the fluid region, clear of every wall, and smaller than the periodic box."""
+    from . import shapes
+
+    d, path = c.domain, f"bodies[{k}]"
+    ext = [shapes.half_extent(b.shape, b.radii, b.orientation, e) for e in np.eye(3)]
+    periodic_lengths = _periodic_lengths(d)
+    for axis, length in enumerate(periodic_lengths):
+        if length is None or (b.shape == "cylinder" and axis == 2):
+            continue
+        if not 0.0 <= b.position[axis] < length:
+            _fail(f"{path}.position", f"its {'xyz'[axis]} must lie in [0, {length:g}) (the periodic box)", b.position)
+        if 2 * ext[axis] + c.kernel_support >= length:
+            _fail(path, f"does not fit the domain: its extent along {'xyz'[axis]} plus a kernel support "
+                        f"exceeds the periodic length {length:g} m", b.radii)
+    y, z = b.position[1], b.position[2]
+    if isinstance(d, PipeDomain):
+        reach = math.hypot(y, z) + shapes.extent_in_plane(b.shape, b.radii, b.orientation, 1, 2)
+        if reach >= d.radius:
+            _fail(path, f"overlaps the pipe wall: it reaches r = {reach:.4g} m, radius {d.radius:g} m", b.position)
+    if isinstance(d, (ChannelDomain, DuctDomain)):
+        for axis, coord in ((1, y), (2, z)) if isinstance(d, DuctDomain) else ((1, y),):
+            if coord - ext[axis] <= 0.0 or coord + ext[axis] >= d.width:
+                _fail(path, f"overlaps a wall: it spans {'xyz'[axis]} = {coord - ext[axis]:.4g} .. "
+                            f"{coord + ext[axis]:.4g} m, walls at 0 and {d.width:g} m", b.position)
+
+
+def _periodic_lengths(d) -> list[float | None]:
+    """Periodic extent of each axis, None where walls bound it."""
+    if isinstance(d, BoxDomain):
+        return list(d.size)
+    if isinstance(d, ChannelDomain):
+        return [d.length, None, d.depth]
+    return [d.length, None, None]
+
+
+def _validate_body_overlaps(c: SimulationConfig) -> None:
+    """No two bodies' bounding spheres (cylinders: circles) intersect, under the minimum image."""
+    from . import shapes
+
+    lengths = _periodic_lengths(c.domain)
+    bodies = c.bodies
+    for i in range(len(bodies)):
+        for j in range(i + 1, len(bodies)):
+            sep = np.subtract(bodies[i].position, bodies[j].position)
+            for axis, length in enumerate(lengths):
+                if length is not None:
+                    sep[axis] -= length * round(sep[axis] / length)
+            if "cylinder" in (bodies[i].shape, bodies[j].shape):
+                sep[2] = 0.0
+            reach = shapes.bounding_radius(bodies[i].shape, bodies[i].radii) + shapes.bounding_radius(bodies[j].shape, bodies[j].radii)
+            if float(np.linalg.norm(sep)) <= reach:
+                _fail(f"bodies[{i}]", f"overlaps bodies[{j}]: centres {np.linalg.norm(sep):.4g} m apart, "
+                                      f"bounding radii sum {reach:.4g} m", bodies[i].position)
