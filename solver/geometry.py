@@ -9,6 +9,12 @@ wall surface lies half a spacing beyond the outermost fluid layer:
   dx apart along the axis; the wall continues the rings beyond r = R;
 - box: a Cartesian lattice filling the periodic box.
 
+Bodies: their BCE markers are the sites (i + 1/2) dx of the Cartesian lattice (the fluid's own
+lattice in a channel, duct or box) that fall in a shell one kernel support deep below the body's
+surface at its initial pose; they keep those body-frame offsets for the rest of the run. Fluid
+markers inside a body, or nearer than half a spacing to one of its BCE markers, are removed. A
+cylinder's markers fill every z-slice of the channel's periodic depth.
+
 Every marker's mass is rho_0 times the volume of its lattice cell, so the density starts at rho_0.
 """
 
@@ -18,11 +24,34 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import laminar
+from scipy.spatial import cKDTree
+
+from . import laminar, shapes
 from .config import BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
 
 FLUID = 0
 WALL = 1
+BODY = 2
+
+
+@dataclass(frozen=True)
+class BodyMarkers:
+    """BCE markers of all bodies, body after body.
+
+    body: (M,) index of each marker's body; offsets, normals: (M, 3) position relative to the
+    centre and outward unit surface normal, body frame [m]; depths: (M,) distance behind the
+    surface [m]; start: (n_bodies + 1,) first marker of each body.
+    """
+
+    body: np.ndarray
+    offsets: np.ndarray
+    normals: np.ndarray
+    depths: np.ndarray
+    start: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.body)
 
 
 @dataclass(frozen=True)
@@ -32,7 +61,9 @@ class MarkerSet:
     positions, velocities: (N, 3) [m], [m/s]; masses: (N,) [kg]; kinds: (N,) FLUID or WALL;
     normals: unit normal of the nearest wall surface, pointing into the fluid (zero for fluid);
     depths: distance of a wall marker behind that surface [m] (zero for fluid);
-    origin, extent: the axis-aligned box holding every marker [m]; periodic: per axis.
+    origin, extent: the axis-aligned box holding every marker [m]; periodic: per axis;
+    bodies: the BCE markers' body-frame data (the last ``bodies.count`` markers, in that order).
+    Markers are listed fluid first, then walls, then bodies.
     """
 
     positions: np.ndarray
@@ -44,6 +75,7 @@ class MarkerSet:
     origin: np.ndarray
     extent: np.ndarray
     periodic: tuple[bool, bool, bool]
+    bodies: BodyMarkers
 
     @property
     def count(self) -> int:
@@ -129,24 +161,96 @@ def build_markers(config: SimulationConfig) -> MarkerSet:
         rng = np.random.default_rng(config.seed)
         fluid = fluid + rng.uniform(-config.jitter, config.jitter, size=fluid.shape) * dx
 
+    periodic_lengths = np.where(d.periodic, extent, 0.0)
+    bce = body_markers(config)
+    keep = _outside_bodies(config, fluid, bce, periodic_lengths)
+    fluid, fluid_volume = fluid[keep], fluid_volume[keep]
+    bce_positions = _bce_world_positions(config, bce, origin, periodic_lengths)
+
     fluid_velocity = np.zeros_like(fluid)
     if config.initial_velocity == "steady":
         fluid_velocity[:, 0] = steady_velocity(config, fluid)
     wall_velocity = np.zeros_like(walls)
     wall_velocity[:, 0] = wall_u
     normals, depths = wall_surface(config, walls)
+    bce_normals = np.concatenate([shapes.rotation_matrix(b.orientation) @ bce.normals[bce.start[k]:bce.start[k + 1]].T
+                                  for k, b in enumerate(config.bodies)], axis=1).T if bce.count else np.zeros((0, 3))
 
     return MarkerSet(
-        positions=np.concatenate([fluid, walls]),
-        velocities=np.concatenate([fluid_velocity, wall_velocity]),
-        masses=rho0 * np.concatenate([fluid_volume, wall_volume]),
-        kinds=np.concatenate([np.full(len(fluid), FLUID), np.full(len(walls), WALL)]).astype(np.int32),
-        normals=np.concatenate([np.zeros_like(fluid), normals]),
-        depths=np.concatenate([np.zeros(len(fluid)), depths]),
+        positions=np.concatenate([fluid, walls, bce_positions]),
+        velocities=np.concatenate([fluid_velocity, wall_velocity, np.zeros((bce.count, 3))]),
+        masses=rho0 * np.concatenate([fluid_volume, wall_volume, np.full(bce.count, cell_volume)]),
+        kinds=np.concatenate([np.full(len(fluid), FLUID), np.full(len(walls), WALL),
+                              np.full(bce.count, BODY)]).astype(np.int32),
+        normals=np.concatenate([np.zeros_like(fluid), normals, bce_normals]),
+        depths=np.concatenate([np.zeros(len(fluid)), depths, bce.depths]),
         origin=origin,
         extent=extent,
         periodic=d.periodic,
+        bodies=bce,
     )
+
+
+def body_markers(config: SimulationConfig) -> BodyMarkers:
+    """BCE markers of every body: the lattice sites (i + 1/2) dx in a shell one kernel support deep
+    below the surface, at the body's initial pose (see the module docstring)."""
+    dx, depth = config.spacing, config.kernel_support
+    parts, start = [], [0]
+    for k, b in enumerate(config.bodies):
+        centre = np.asarray(b.position)
+        reach = shapes.bounding_radius(b.shape, b.radii) + dx
+        axes = [(np.arange(np.floor((c - reach) / dx - 0.5), np.ceil((c + reach) / dx) + 1) + 0.5) * dx for c in centre]
+        if b.shape == "cylinder":
+            axes[2] = (np.arange(round(config.domain.depth / dx)) + 0.5) * dx
+        grid = np.meshgrid(*axes, indexing="ij")
+        sites = np.stack([g.ravel() for g in grid], axis=1)
+        local = (sites - centre) @ shapes.rotation_matrix(b.orientation)  # A^T (x - X), row-wise
+        sd, normal = shapes.signed_distance(b.shape, b.radii, local)
+        shell = (sd < 0) & (sd > -depth)
+        parts.append((np.full(int(shell.sum()), k), local[shell], normal[shell], -sd[shell]))
+        start.append(start[-1] + int(shell.sum()))
+    if not parts:
+        empty = np.zeros((0, 3))
+        return BodyMarkers(np.zeros(0, dtype=np.int32), empty, empty, np.zeros(0), np.zeros(1, dtype=np.int32))
+    body, offsets, normals, depths = (np.concatenate(p) for p in zip(*parts))
+    return BodyMarkers(body.astype(np.int32), offsets, normals, depths, np.asarray(start, dtype=np.int32))
+
+
+def _min_image(d: np.ndarray, periodic_lengths: np.ndarray) -> np.ndarray:
+    """Separations under the minimum image along axes of nonzero periodic length."""
+    lengths = np.where(periodic_lengths > 0, periodic_lengths, 1.0)
+    return np.where(periodic_lengths > 0, d - lengths * np.round(d / lengths), d)
+
+
+def _outside_bodies(config: SimulationConfig, fluid: np.ndarray, bce: BodyMarkers, periodic_lengths) -> np.ndarray:
+    """Mask of fluid markers outside every body and at least half a spacing from its BCE markers."""
+    keep = np.ones(len(fluid), dtype=bool)
+    for k, b in enumerate(config.bodies):
+        rotation = shapes.rotation_matrix(b.orientation)
+        rel = _min_image(fluid - np.asarray(b.position), periodic_lengths)
+        if b.shape == "cylinder":
+            rel[:, 2] = 0.0
+        near = np.linalg.norm(rel, axis=1) < shapes.bounding_radius(b.shape, b.radii) + config.spacing
+        sd, _ = shapes.signed_distance(b.shape, b.radii, rel[near] @ rotation)
+        world_offsets = bce.offsets[bce.start[k]:bce.start[k + 1]] @ rotation.T
+        if b.shape == "cylinder":
+            world_offsets = world_offsets.copy()
+            world_offsets[:, 2] = 0.0
+        close, _ = cKDTree(world_offsets).query(rel[near], distance_upper_bound=0.5 * config.spacing)
+        idx = np.nonzero(near)[0]
+        keep[idx[(sd < 0) | np.isfinite(close)]] = False
+    return keep
+
+
+def _bce_world_positions(config: SimulationConfig, bce: BodyMarkers, origin, periodic_lengths) -> np.ndarray:
+    """Initial world positions of the BCE markers, wrapped into the periodic box [m]."""
+    out = np.zeros((bce.count, 3))
+    for k, b in enumerate(config.bodies):
+        sl = slice(bce.start[k], bce.start[k + 1])
+        out[sl] = np.asarray(b.position) + bce.offsets[sl] @ shapes.rotation_matrix(b.orientation).T
+    lengths = np.where(periodic_lengths > 0, periodic_lengths, 1.0)
+    wrapped = origin + np.mod(out - origin, lengths)
+    return np.where(periodic_lengths > 0, wrapped, out)
 
 
 def wall_surface(config: SimulationConfig, walls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

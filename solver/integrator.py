@@ -1,7 +1,9 @@
-"""One time step of the fluid as a sequence of kernel launches (paper section 2.5).
+"""One time step of fluid and bodies as a sequence of kernel launches (paper section 2.5).
 
 Explicit midpoint Runge-Kutta (second order): rates at the step's start advance the state half a
-step; rates at that midpoint advance the start state a whole step. Markers are re-binned and
+step; rates at that midpoint advance the start state a whole step. Fluid and bodies advance
+together within each stage: BCE markers are placed from the bodies' state, the fluid's rates and
+the bodies' loads are computed from the same markers, then both advance. Markers are re-binned and
 sorted by cell once per step; cells carry a margin over the kernel support so the midpoint
 evaluation may use the same bins.
 """
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import warp as wp
 
+from .bodies import BodySystem
 from .kernels import sph
 from .neighbours import CellList
 from .state import DeviceMarkers
@@ -18,14 +21,16 @@ from .state import DeviceMarkers
 EVALUATIONS_PER_STEP = 2
 
 
-class FluidIntegrator:
-    """Launches the SPH kernels of one step on ``markers`` binned by ``cells``."""
+class Integrator:
+    """Launches the kernels of one step on ``markers`` binned by ``cells``, with ``bodies`` if any."""
 
-    def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, device):
+    def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, device,
+                 bodies: BodySystem | None = None):
         self.m = markers
         self.cells = cells
         self.params = params
         self.device = device
+        self.bodies = bodies
         self._rho_new = wp.empty_like(markers.rho)
 
     def _launch(self, kernel, inputs):
@@ -62,15 +67,23 @@ class FluidIntegrator:
         self.m.reorder(self.cells.build(self.m.x))
 
     def step(self, dt: float, reinitialise: bool) -> None:
-        """Advances the fluid by dt [s]; re-initialises the density first when asked."""
-        m = self.m
+        """Advances fluid and bodies by dt [s]; re-initialises the density first when asked."""
+        m, bodies = self.m, self.bodies
+        if bodies:
+            bodies.place_markers(m, self.cells.grid)
         self.sort()
         if reinitialise:
             self.reinitialise_density()
         wp.copy(m.x0, m.x)
         wp.copy(m.v0, m.v)
         wp.copy(m.rho0, m.rho)
-        self.evaluate_rates()
-        self._advance(0.5 * dt)
-        self.evaluate_rates()
-        self._advance(dt)
+        if bodies:
+            bodies.save_start()
+        for fraction in (0.5, 1.0):
+            if bodies and fraction == 1.0:
+                bodies.place_markers(m, self.cells.grid)
+            self.evaluate_rates()
+            if bodies:
+                bodies.compute_loads(m, self.cells.grid, self.params)
+                bodies.advance(fraction * dt)
+            self._advance(fraction * dt)

@@ -28,6 +28,15 @@ def profile_coordinate(config: SimulationConfig, positions: np.ndarray) -> np.nd
     return positions[:, 1]
 
 
+def lateral_variable(config: SimulationConfig) -> str:
+    """Name of the variable holding the bodies' normalised lateral position."""
+    if isinstance(config.domain, PipeDomain):
+        return "body_radial_position"
+    if isinstance(config.domain, (ChannelDomain, DuctDomain)):
+        return "body_wall_distance"
+    return "body_position"
+
+
 class Recorder:
     """Accumulates samples of the fluid and builds the run's dataset.
 
@@ -44,7 +53,8 @@ class Recorder:
         self.centres = 0.5 * (self.edges[1:] + self.edges[:-1])
         self.rows: list[dict] = []
 
-    def sample(self, *, time: float, step: int, time_step: float, state: dict[str, np.ndarray]) -> None:
+    def sample(self, *, time: float, step: int, time_step: float, state: dict[str, np.ndarray],
+               bodies: dict[str, np.ndarray] | None = None) -> None:
         fluid = state["kind"] == FLUID
         v, m, rho = state["v"][fluid], state["mass"][fluid], state["rho"][fluid]
         coord = profile_coordinate(self.config, state["x"][fluid])
@@ -59,6 +69,7 @@ class Recorder:
             kinetic_energy=float(0.5 * np.sum(m * np.sum(v.astype(np.float64) ** 2, axis=1))),
             max_density_deviation=float(np.max(np.abs(rho / self.config.fluid.density - 1.0))),
             velocity_profile=profile,
+            bodies=bodies,
         ))
 
     def _analytic_profile(self, times: np.ndarray) -> np.ndarray | None:
@@ -95,10 +106,44 @@ class Recorder:
             "velocity_profile": (("time", "profile_bin"), np.stack([r["velocity_profile"] for r in self.rows]),
                                  {"units": "m s-1", "long_name": f"mean x-velocity of the fluid in bins of {name}"}),
         }
+        if self.config.bodies:
+            data.update(self._body_variables())
+            coords["body"] = ("body", np.arange(len(self.config.bodies)))
+            coords["component"] = ("component", ["x", "y", "z"])
+            coords["quaternion_component"] = ("quaternion_component", ["x", "y", "z", "w"])
         analytic = self._analytic_profile(times)
         if analytic is not None:
             data["analytic_velocity_profile"] = (
                 ("time", "profile_bin"), analytic,
                 {"units": "m s-1", "long_name": "analytical laminar x-velocity at the bin centre"},
             )
+        if self.config.bodies:
+            attrs = {**attrs, "lateral_variable": lateral_variable(self.config)}
         return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    def _body_variables(self) -> dict:
+        """Per-body trajectories and loads (docs/data-format.md, "Body variables")."""
+        def stack(key):
+            return np.stack([r["bodies"][key] for r in self.rows])
+
+        vec, quat = ("time", "body", "component"), ("time", "body", "quaternion_component")
+        position = stack("position")
+        data = {
+            "body_position": (vec, position, {"units": "m", "long_name": "body centre (x unwrapped across the periodic boundary)"}),
+            "body_travel": (("time", "body"), stack("travel"), {"units": "m", "long_name": "axial distance travelled since t = 0"}),
+            "body_quaternion": (quat, stack("quaternion"), {"units": "1", "long_name": "orientation, Euler parameters (x, y, z, w)"}),
+            "body_velocity": (vec, stack("velocity"), {"units": "m s-1", "long_name": "body velocity"}),
+            "body_angular_velocity": (vec, stack("angular_velocity"), {"units": "rad s-1", "long_name": "angular velocity, world frame"}),
+            "body_force": (vec, stack("force"), {"units": "N", "long_name": "force of the fluid on the body (pair forces, lubrication, driving pressure gradient)"}),
+            "body_torque": (vec, stack("torque"), {"units": "N m", "long_name": "torque of the fluid about the body centre"}),
+            "body_radii": (("body", "component"), np.array([b.radii for b in self.config.bodies]), {"units": "m", "long_name": "semi-axes of the body"}),
+            "body_shape": (("body",), np.array([b.shape for b in self.config.bodies]), {"long_name": "body shape"}),
+        }
+        d = self.config.domain
+        if isinstance(d, PipeDomain):
+            data["body_radial_position"] = (("time", "body"), np.hypot(position[..., 1], position[..., 2]) / d.radius,
+                                            {"units": "1", "long_name": "r/R, distance of the centre from the axis over the pipe radius"})
+        elif isinstance(d, (ChannelDomain, DuctDomain)):
+            data["body_wall_distance"] = (("time", "body"), position[..., 1] / d.width,
+                                          {"units": "1", "long_name": "y/w, distance of the centre from the wall y = 0 over the gap"})
+        return data

@@ -15,7 +15,8 @@ import xarray as xr
 from . import dimensionless
 from .config import CELL_MARGIN, BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
 from .geometry import FLUID, build_markers
-from .integrator import EVALUATIONS_PER_STEP, FluidIntegrator
+from .bodies import BodySystem
+from .integrator import EVALUATIONS_PER_STEP, Integrator
 from .kernels import sph
 from .neighbours import DEFAULT_REACH, CellList
 from .observe import Recorder
@@ -119,7 +120,10 @@ class Simulation:
         self.markers = DeviceMarkers.from_markers(markers, config.fluid.density, self.device)
         self.cells = CellList(markers.origin, markers.extent, markers.periodic,
                               CELL_MARGIN * config.kernel_support, markers.count, self.device, reach=neighbour_reach)
-        self.integrator = FluidIntegrator(self.markers, self.cells, sph_params(config), self.device)
+        self.bodies = BodySystem(config, markers, self.device) if config.bodies else None
+        self.integrator = Integrator(self.markers, self.cells, sph_params(config), self.device, self.bodies)
+        if self.bodies:
+            self.bodies.place_markers(self.markers, self.cells.grid)
         self._stats = wp.zeros(5, dtype=float, device=self.device)
         self.time = 0.0
         self.step_count = 0
@@ -182,6 +186,8 @@ class Simulation:
             diverged("non-finite position, velocity, acceleration or density (NaN or inf)")
         if escaped:
             diverged("a fluid marker left the domain through a wall")
+        if self.bodies:
+            self._check_bodies(diverged)
         if max_dev > h.max_density_deviation:
             diverged(f"max |rho/rho0 - 1| = {max_dev:.3g} exceeds the bound {h.max_density_deviation:g}")
         mach = max_speed / self.config.sound_speed
@@ -196,6 +202,18 @@ class Simulation:
                      f"by more than {h.max_time_step_ratio:g}x")
         if self.config.time.fixed_time_step is None:
             self.dt = self.limits.stable
+
+    def _check_bodies(self, diverged) -> None:
+        b = self.bodies
+        state = b.sample()
+        bad = [k for k in range(b.count) if not all(np.all(np.isfinite(v[k])) for v in state.values())]
+        if bad:
+            diverged(f"body {bad[0]} has a non-finite state (NaN or inf)")
+        if b.through_walls(self.markers):
+            diverged("a body crossed a wall (its surface lies beyond the wall)")
+        pair = b.overlapping_spheres()
+        if pair:
+            diverged(f"bodies {pair[0]} and {pair[1]} overlap")
 
     # ---------------------------------------------------------------- running
     def run(self, observer: Callable[["Simulation"], None] | None = None) -> xr.Dataset:
@@ -215,7 +233,8 @@ class Simulation:
             while target - self.time > 1e-9 * t_cfg.end_time:
                 self.step(min(self.dt, target - self.time))
             self.time = max(self.time, target)
-            recorder.sample(time=self.time, step=self.step_count, time_step=self.dt, state=self.state())
+            recorder.sample(time=self.time, step=self.step_count, time_step=self.dt, state=self.state(),
+                            bodies=self.bodies.sample() if self.bodies else None)
             if observer is not None:
                 observer(self)
         wp.synchronize_device(self.device)

@@ -194,6 +194,27 @@ def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), rho: wp.array(dt
     rho_out[i] = num / den
 
 
+@wp.func
+def no_slip_factor(xij: wp.vec3, normal_j: wp.vec3, depth_j: float, p: SPHParams) -> float:
+    """beta = min(beta_max, 1 + d_j / d_i) for fluid i and boundary marker j at depth d_j behind a
+    surface of unit normal n_j (into the fluid); d_i = n_j . x_ij - d_j (Morris et al. 1997)."""
+    depth_i = wp.max(wp.dot(normal_j, xij) - depth_j, 1.0e-6 * p.h)
+    return wp.min(p.max_slip_factor, 1.0 + depth_j / depth_i)
+
+
+@wp.func
+def pair_acceleration(xij: wp.vec3, r2: float, grad: wp.vec3, rho_i: float, p_over_rho2_i: float, vij: wp.vec3,
+                      rho_j: float, pressure_j: float, mass_j: float, p: SPHParams) -> wp.vec3:
+    """Acceleration of marker i by marker j: the pair term of Eq. 5 with the viscous term of Eq. 6.
+
+    Both sides of a fluid-boundary pair call this with the same arguments, so the force on a body
+    is exactly the opposite of what its markers exert on the fluid.
+    """
+    rho_bar = 0.5 * (rho_i + rho_j)
+    viscous = mass_j * 2.0 * p.viscosity * wp.dot(xij, grad) / (rho_bar * rho_bar * (r2 + p.eps_h2))
+    return vij * viscous - grad * (mass_j * (p_over_rho2_i + pressure_j / (rho_j * rho_j)))
+
+
 @wp.kernel
 def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
                 transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
@@ -213,7 +234,6 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp
     ti = transport_velocity[i]
     rhoi = rho[i]
     pi_over_rho2 = pressure[i] / (rhoi * rhoi)
-    two_mu = 2.0 * params.viscosity
     drho = float(0.0)
     acc = wp.vec3(0.0)
     home = cell_of(grid, xi)
@@ -224,19 +244,14 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support or j == i:
                 continue
-            r = wp.sqrt(r2)
-            grad = kernel_gradient(xij, r, params)
+            grad = kernel_gradient(xij, wp.sqrt(r2), params)
             rhoj = rho[j]
             mj = mass[j]
             vij = vi - v[j]
             if kind[j] != FLUID:
-                depth_j = surface_depth[j]
-                depth_i = wp.max(wp.dot(surface_normal[j], xij) - depth_j, 1.0e-6 * params.h)
-                vij = vij * wp.min(params.max_slip_factor, 1.0 + depth_j / depth_i)
+                vij = vij * no_slip_factor(xij, surface_normal[j], surface_depth[j], params)
             drho += mj / rhoj * wp.dot(ti - transport_velocity[j], grad)
-            rho_bar = 0.5 * (rhoi + rhoj)
-            acc -= grad * (mj * (pi_over_rho2 + pressure[j] / (rhoj * rhoj)))
-            acc += vij * (mj * two_mu * wp.dot(xij, grad) / (rho_bar * rho_bar * (r2 + params.eps_h2)))
+            acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, pressure[j], mj, params)
     drho_dt[i] = rhoi * drho
     dv_dt[i] = acc + params.body_force
 

@@ -1,0 +1,213 @@
+"""BodySystem: the rigid bodies' device state and the launches that couple them to the fluid."""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from . import shapes
+from .config import BodyConfig, BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
+from .geometry import MarkerSet, velocity_at
+from .kernels import bodies as bk
+from .kernels import lubrication as lk
+from .kernels.sph import SPHParams
+from .state import DeviceMarkers
+
+MOTION_CODES = {"free": 0, "no_rotation": 1, "fixed": 2}
+SHAPE_CODES = {"sphere": 0, "ellipsoid": 1, "cylinder": 2}
+
+#: Step used to differentiate the initial flow for the bodies' initial angular velocity [fraction of dx].
+_VORTICITY_STEP = 0.5
+
+
+def initial_motion(config: SimulationConfig, body: BodyConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Initial velocity [m/s] and world angular velocity [rad/s] of ``body``.
+
+    Given values are used as they are; None takes the initial flow's velocity at the centre and
+    half its vorticity there (so a body starts moving with the fluid). A fixed body starts at rest,
+    a rotation-suppressed one without rotation.
+    """
+    centre = np.asarray(body.position, dtype=float)[None, :]
+
+    def flow(points):
+        if config.initial_velocity == "rest":
+            return np.zeros(len(points))
+        u = velocity_at(config, points, np.inf)
+        return np.zeros(len(points)) if u is None else u
+
+    velocity = np.zeros(3)
+    velocity[0] = flow(centre)[0]
+    if body.velocity is not None:
+        velocity = np.asarray(body.velocity, dtype=float)
+    step = _VORTICITY_STEP * config.spacing
+    dudy = (flow(centre + [0, step, 0]) - flow(centre - [0, step, 0]))[0] / (2 * step)
+    dudz = (flow(centre + [0, 0, step]) - flow(centre - [0, 0, step]))[0] / (2 * step)
+    omega = 0.5 * np.array([0.0, dudz, -dudy])
+    if body.angular_velocity is not None:
+        omega = np.asarray(body.angular_velocity, dtype=float)
+    if body.motion == "fixed":
+        velocity, omega = np.zeros(3), np.zeros(3)
+    if body.motion == "no_rotation":
+        omega = np.zeros(3)
+    if body.shape == "cylinder":
+        velocity[2], omega[:2] = 0.0, 0.0
+    return velocity, omega
+
+
+def wall_geometry(config: SimulationConfig, markers: MarkerSet) -> lk.WallGeometry:
+    d = config.domain
+    g = lk.WallGeometry()
+    g.kind = {ChannelDomain: 1, PipeDomain: 2, DuctDomain: 3, BoxDomain: 0}[type(d)]
+    g.width = getattr(d, "width", 0.0)
+    g.radius = getattr(d, "radius", 0.0)
+    g.extent = wp.vec3(*markers.extent)
+    g.periodic = wp.vec3i(*(int(p) for p in markers.periodic))
+    return g
+
+
+class BodySystem:
+    """Device state of the bodies (SoA, one entry a body) and the kernels' launches.
+
+    The state: centre X (wrapped into the periodic box, with the wraps counted), velocity V,
+    orientation q, angular velocity omega' in the body frame; the start-of-step copies; the
+    stage's loads. Markers are the DeviceMarkers the BCE markers live in.
+    """
+
+    def __init__(self, config: SimulationConfig, markers: MarkerSet, device):
+        self.config = config
+        self.device = device
+        self.count = len(config.bodies)
+        self.first_bce = markers.count - markers.bodies.count
+        fluid_density = config.fluid.density
+        body_force = np.asarray(config.body_force)
+        depth = getattr(config.domain, "depth", None)
+
+        rows = []
+        for b in config.bodies:
+            length = depth if b.shape == "cylinder" else None
+            vol = shapes.volume(b.shape, b.radii, length)
+            mass = (b.density or fluid_density) * vol
+            v, omega = initial_motion(config, b)
+            omega_body = shapes.rotation_matrix(b.orientation).T @ omega
+            rows.append(dict(volume=vol, mass=mass, inertia=shapes.principal_inertia(b.shape, b.radii, mass, length),
+                             velocity=v, omega_body=omega_body))
+        self.volumes = np.array([r["volume"] for r in rows])
+        self.masses = np.array([r["mass"] for r in rows])
+        self.initial_position = np.array([b.position for b in config.bodies], dtype=float)
+        self.extent = np.asarray(markers.extent)
+        self.periodic = np.asarray(markers.periodic, dtype=bool)
+
+        def arr(values, dtype):
+            return wp.array(np.asarray(values, dtype=np.float32 if dtype is not wp.int32 else np.int32), dtype=dtype,
+                            device=device)
+
+        bm = markers.bodies
+        self.bce_body = arr(bm.body, wp.int32)
+        self.bce_offset = arr(bm.offsets, wp.vec3)
+        self.bce_normal = arr(bm.normals, wp.vec3)
+        self.bce_start = arr(bm.start, wp.int32)
+        self.bce_force = wp.zeros(bm.count, dtype=wp.vec3, device=device)
+
+        self.motion = arr([MOTION_CODES[b.motion] for b in config.bodies], wp.int32)
+        self.shape = arr([SHAPE_CODES[b.shape] for b in config.bodies], wp.int32)
+        self.planar = arr([int(b.shape == "cylinder") for b in config.bodies], wp.int32)
+        self.radii = arr([b.radii for b in config.bodies], wp.vec3)
+        self.mass = arr(self.masses, float)
+        self.inertia = arr([r["inertia"] for r in rows], wp.vec3)
+        # the driving body force stands for a pressure gradient -dp/dx = rho f, which pushes on the
+        # displaced volume of every body: rho_fluid V_b f
+        self.drive_force = arr([fluid_density * vol * body_force for vol in self.volumes], wp.vec3)
+
+        self.position = arr(self.initial_position, wp.vec3)
+        self.wraps = wp.zeros(self.count, dtype=wp.vec3i, device=device)
+        self.velocity = arr([r["velocity"] for r in rows], wp.vec3)
+        self.orientation = wp.array(np.array([b.orientation for b in config.bodies], dtype=np.float32),
+                                    dtype=wp.quat, device=device)
+        self.omega = arr([r["omega_body"] for r in rows], wp.vec3)
+        self.accel = wp.zeros(self.count, dtype=wp.vec3, device=device)
+        self.alpha = wp.zeros(self.count, dtype=wp.vec3, device=device)
+        self.start_state = {name: wp.empty_like(getattr(self, name))
+                            for name in ("position", "wraps", "velocity", "orientation", "omega")}
+        self.force = wp.zeros(self.count, dtype=wp.vec3, device=device)
+        self.torque = wp.zeros(self.count, dtype=wp.vec3, device=device)
+        self.lub_force = wp.zeros(self.count, dtype=wp.vec3, device=device)
+
+        p = bk.BodyParams()
+        p.origin = wp.vec3(*markers.origin)
+        p.extent = wp.vec3(*markers.extent)
+        p.periodic = wp.vec3i(*(int(v) for v in markers.periodic))
+        self.params = p
+        self.walls = wall_geometry(config, markers)
+        self._flag = wp.zeros(1, dtype=float, device=device)
+
+    # ------------------------------------------------------------------ stages
+    def place_markers(self, m: DeviceMarkers, grid) -> None:
+        """BCE markers' positions, velocities, normals and accelerations from the bodies' state."""
+        wp.launch(bk.place_bce_markers, dim=m.count, device=self.device, inputs=[
+            grid, m.kind, m.marker_id, self.first_bce, self.bce_body, self.bce_offset, self.bce_normal,
+            self.position, self.velocity, self.orientation, self.omega, self.accel, self.alpha,
+            m.x, m.v, m.surface_normal, m.boundary_accel])
+
+    def compute_loads(self, m: DeviceMarkers, grid, params: SPHParams) -> None:
+        """Force and torque on every body: BCE pair forces, marker-wise and sphere lubrication."""
+        cfg = self.config
+        wp.launch(bk.bce_fluid_forces, dim=m.count, device=self.device, inputs=[
+            grid, m.x, m.v, m.rho, m.pressure, m.mass, m.kind, m.marker_id, self.first_bce,
+            m.surface_normal, m.surface_depth, params, self.bce_force])
+        wp.launch(lk.marker_lubrication, dim=m.count, device=self.device, inputs=[
+            grid, m.x, m.v, m.kind, m.marker_id, self.first_bce, self.bce_body, self.shape, m.surface_depth,
+            cfg.smoothing_length, cfg.lubrication_range, cfg.fluid.viscosity, self.bce_force])
+        wp.launch(bk.sum_body_loads, dim=self.count, device=self.device, inputs=[
+            self.bce_start, self.bce_force, self.bce_offset, self.orientation, self.force, self.torque])
+        wp.launch(lk.sphere_lubrication, dim=self.count, device=self.device, inputs=[
+            self.walls, self.shape, self.radii, self.position, self.velocity, self.count,
+            cfg.lubrication_range, cfg.fluid.viscosity, self.lub_force])
+
+    def save_start(self) -> None:
+        for name, copy in self.start_state.items():
+            wp.copy(copy, getattr(self, name))
+
+    def advance(self, dt: float) -> None:
+        s = self.start_state
+        wp.launch(bk.advance_bodies, dim=self.count, device=self.device, inputs=[
+            self.params, self.motion, self.planar, self.mass, self.inertia, self.drive_force,
+            self.force, self.torque, self.lub_force,
+            s["position"], s["wraps"], s["velocity"], s["orientation"], s["omega"], dt,
+            self.position, self.wraps, self.velocity, self.orientation, self.omega, self.accel, self.alpha])
+
+    # ------------------------------------------------------------------ checks and samples
+    def through_walls(self, m: DeviceMarkers) -> bool:
+        """True if any body's surface has crossed a wall."""
+        self._flag.zero_()
+        wp.launch(lk.bodies_through_walls, dim=m.count, device=self.device,
+                  inputs=[self.walls, m.kind, m.x, m.surface_normal, m.surface_depth, self._flag])
+        return bool(self._flag.numpy()[0])
+
+    def sample(self) -> dict[str, np.ndarray]:
+        """Host copies of the bodies' state and loads, in world frame, x unwrapped [SI]."""
+        x = self.position.numpy().astype(np.float64) + self.wraps.numpy() * np.where(self.periodic, self.extent, 0.0)
+        q = self.orientation.numpy().astype(np.float64)
+        omega = np.array([shapes.rotation_matrix(qk) @ wk for qk, wk in zip(q, self.omega.numpy())]).reshape(-1, 3)
+        return {
+            "position": x,
+            "travel": x[:, 0] - self.initial_position[:, 0],
+            "quaternion": q,
+            "velocity": self.velocity.numpy().astype(np.float64),
+            "angular_velocity": omega,
+            "force": (self.force.numpy() + self.lub_force.numpy() + self.drive_force.numpy()).astype(np.float64),
+            "torque": self.torque.numpy().astype(np.float64),
+        }
+
+    def overlapping_spheres(self) -> tuple[int, int] | None:
+        """A pair of spheres whose surfaces intersect (minimum image), or None."""
+        x = self.position.numpy().astype(np.float64)
+        for i, bi in enumerate(self.config.bodies):
+            for j in range(i + 1, self.count):
+                bj = self.config.bodies[j]
+                if bi.shape != "sphere" or bj.shape != "sphere":
+                    continue
+                d = x[j] - x[i]
+                d = np.where(self.periodic, d - self.extent * np.round(d / self.extent), d)
+                if np.linalg.norm(d) < bi.radii[0] + bj.radii[0]:
+                    return i, j
+        return None

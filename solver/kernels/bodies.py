@@ -1,0 +1,180 @@
+"""Rigid bodies coupled through BCE markers (paper sections 2.2-2.3): Warp functions and kernels.
+
+A body's BCE markers are the lattice sites of a shell below its surface (solver.geometry). Each
+stage they are placed from the body's state (x = X + A r', v = V + w x A r'), take part in the
+fluid's sums like wall markers, and the pair forces they receive, summed per body, give the force
+and torque. Newton-Euler, Eqs. 12-17, with Euler parameters (unit quaternions, x y z w) advanced
+in the body frame and renormalised every stage.
+"""
+
+import warp as wp
+
+from .neighbours import CellGrid, cell_of, separation, stencil_segment, wrap_position
+from .sph import FLUID, SPHParams, kernel_gradient, no_slip_factor, pair_acceleration
+
+wp.set_module_options({"enable_backward": False})
+
+BODY = wp.constant(2)
+
+MOTION_FREE = wp.constant(0)
+MOTION_NO_ROTATION = wp.constant(1)
+MOTION_FIXED = wp.constant(2)
+
+
+@wp.kernel
+def place_bce_markers(grid: CellGrid, kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
+                      first_bce: int, bce_body: wp.array(dtype=wp.int32), bce_offset: wp.array(dtype=wp.vec3),
+                      bce_normal: wp.array(dtype=wp.vec3), body_position: wp.array(dtype=wp.vec3),
+                      body_velocity: wp.array(dtype=wp.vec3), body_orientation: wp.array(dtype=wp.quat),
+                      body_omega: wp.array(dtype=wp.vec3), body_accel: wp.array(dtype=wp.vec3),
+                      body_alpha: wp.array(dtype=wp.vec3),
+                      x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), surface_normal: wp.array(dtype=wp.vec3),
+                      boundary_accel: wp.array(dtype=wp.vec3)):
+    """Position, velocity, surface normal and acceleration of each BCE marker from its body's state.
+
+    body_omega is the angular velocity in the body frame (omega'); body_alpha the world-frame
+    angular acceleration.
+    """
+    i = wp.tid()
+    if kind[i] != BODY:
+        return
+    b = marker_id[i] - first_bce
+    k = bce_body[b]
+    q = body_orientation[k]
+    r = wp.quat_rotate(q, bce_offset[b])
+    omega = wp.quat_rotate(q, body_omega[k])
+    x[i] = wrap_position(grid, body_position[k] + r)
+    v[i] = body_velocity[k] + wp.cross(omega, r)
+    surface_normal[i] = wp.quat_rotate(q, bce_normal[b])
+    boundary_accel[i] = body_accel[k] + wp.cross(body_alpha[k], r) + wp.cross(omega, wp.cross(omega, r))
+
+
+@wp.kernel
+def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                     rho: wp.array(dtype=float), pressure: wp.array(dtype=float), mass: wp.array(dtype=float),
+                     kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32), first_bce: int,
+                     surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
+                     params: SPHParams, bce_force: wp.array(dtype=wp.vec3)):
+    """Force of the fluid on each BCE marker: minus the pair forces it exerts on its fluid neighbours.
+
+    Each pair is evaluated with the same function and arguments as in fluid_rates, so momentum is
+    exchanged exactly.
+    """
+    j = wp.tid()
+    if kind[j] != BODY:
+        return
+    xj = x[j]
+    vj = v[j]
+    rhoj = rho[j]
+    pj = pressure[j]
+    mj = mass[j]
+    nj = surface_normal[j]
+    dj = surface_depth[j]
+    force = wp.vec3(0.0)
+    home = cell_of(grid, xj)
+    for s in range(grid.segments):
+        seg = stencil_segment(grid, home, s)
+        for i in range(seg[0], seg[1]):
+            if kind[i] != FLUID:
+                continue
+            xij = separation(grid, x[i], xj)
+            r2 = wp.dot(xij, xij)
+            if r2 >= params.support * params.support:
+                continue
+            grad = kernel_gradient(xij, wp.sqrt(r2), params)
+            rhoi = rho[i]
+            vij = (v[i] - vj) * no_slip_factor(xij, nj, dj, params)
+            acc = pair_acceleration(xij, r2, grad, rhoi, pressure[i] / (rhoi * rhoi), vij, rhoj, pj, mj, params)
+            force -= acc * mass[i]
+    bce_force[marker_id[j] - first_bce] = force
+
+
+@wp.kernel
+def sum_body_loads(bce_start: wp.array(dtype=wp.int32), bce_force: wp.array(dtype=wp.vec3),
+                   bce_offset: wp.array(dtype=wp.vec3), body_orientation: wp.array(dtype=wp.quat),
+                   force: wp.array(dtype=wp.vec3), torque: wp.array(dtype=wp.vec3)):
+    """Force and torque about the centre on each body: sums over its BCE markers (one thread a body,
+    a fixed order, so the result is reproducible)."""
+    k = wp.tid()
+    q = body_orientation[k]
+    f = wp.vec3(0.0)
+    t = wp.vec3(0.0)
+    for b in range(bce_start[k], bce_start[k + 1]):
+        fb = bce_force[b]
+        f += fb
+        t += wp.cross(wp.quat_rotate(q, bce_offset[b]), fb)
+    force[k] = f
+    torque[k] = t
+
+
+@wp.struct
+class BodyParams:
+    """Per-run constants of the bodies' integration: the periodic box, for wrapping centres."""
+
+    origin: wp.vec3
+    extent: wp.vec3
+    periodic: wp.vec3i
+
+
+@wp.kernel
+def advance_bodies(params: BodyParams, motion: wp.array(dtype=wp.int32), planar: wp.array(dtype=wp.int32),
+                   mass: wp.array(dtype=float), inertia: wp.array(dtype=wp.vec3),
+                   drive_force: wp.array(dtype=wp.vec3), force: wp.array(dtype=wp.vec3),
+                   torque: wp.array(dtype=wp.vec3), lub_force: wp.array(dtype=wp.vec3),
+                   x0: wp.array(dtype=wp.vec3), wraps0: wp.array(dtype=wp.vec3i), v0: wp.array(dtype=wp.vec3),
+                   q0: wp.array(dtype=wp.quat), w0: wp.array(dtype=wp.vec3), dt: float,
+                   x: wp.array(dtype=wp.vec3), wraps: wp.array(dtype=wp.vec3i), v: wp.array(dtype=wp.vec3),
+                   q: wp.array(dtype=wp.quat), w: wp.array(dtype=wp.vec3),
+                   accel: wp.array(dtype=wp.vec3), alpha: wp.array(dtype=wp.vec3)):
+    """One explicit stage of Newton-Euler from the step's start state, rates at the current state.
+
+    dV/dt = F / M (Eq. 12), dX/dt = V (13), dw'/dt = J'^-1 (T' - w' x J' w') (14),
+    dq/dt = q (x) (w', 0) / 2, the quaternion form of Eq. 15, q renormalised (16). F is the pair
+    force (marker-wise lubrication included) plus sphere lubrication plus the driving pressure
+    gradient's force; T the torque of the marker forces. "no_rotation" holds w = 0;
+    "fixed" holds the body still; planar bodies (cylinders) keep V_z = 0 and rotate about z only.
+    Centres are wrapped into the periodic box, the wraps counted so the travel can be unwrapped.
+    """
+    k = wp.tid()
+    mode = motion[k]
+    if mode == MOTION_FIXED:
+        x[k] = x0[k]
+        wraps[k] = wraps0[k]
+        v[k] = wp.vec3(0.0)
+        q[k] = q0[k]
+        w[k] = wp.vec3(0.0)
+        accel[k] = wp.vec3(0.0)
+        alpha[k] = wp.vec3(0.0)
+        return
+    a_lin = (force[k] + lub_force[k] + drive_force[k]) / mass[k]
+    if planar[k] == 1:
+        a_lin = wp.vec3(a_lin[0], a_lin[1], 0.0)
+    position = x0[k] + v[k] * dt
+    v[k] = v0[k] + a_lin * dt
+    accel[k] = a_lin
+    count = wraps0[k]
+    rel = position - params.origin
+    for axis in range(3):
+        if params.periodic[axis] == 1:
+            shift = int(wp.floor(rel[axis] / params.extent[axis]))
+            rel[axis] = rel[axis] - float(shift) * params.extent[axis]
+            count[axis] = count[axis] + shift
+    x[k] = rel + params.origin
+    wraps[k] = count
+    if mode == MOTION_NO_ROTATION:
+        q[k] = q0[k]
+        w[k] = wp.vec3(0.0)
+        alpha[k] = wp.vec3(0.0)
+        return
+    qk = q[k]
+    wk = w[k]
+    j = inertia[k]
+    t_body = wp.quat_rotate_inv(qk, torque[k])
+    jw = wp.cw_mul(j, wk)
+    dw = wp.cw_div(t_body - wp.cross(wk, jw), j)
+    if planar[k] == 1:
+        dw = wp.vec3(0.0, 0.0, dw[2])
+    dq = qk * wp.quat(wk[0], wk[1], wk[2], 0.0) * 0.5
+    q[k] = wp.normalize(q0[k] + dq * dt)
+    w[k] = w0[k] + dw * dt
+    alpha[k] = wp.quat_rotate(qk, dw)

@@ -1,0 +1,164 @@
+"""Short-range lubrication between bodies and walls (paper section 2.4): Warp functions and kernels.
+
+Spheres, against spheres and walls: the normal lubrication force of Eq. 18 (Ladd 1997),
+F_i = -6 pi mu (a_i a_j / (a_i + a_j))^2 (1/s - 1/Delta_c) ((V_i - V_j) . n) n for a gap s below
+Delta_c (a wall is a sphere of infinite radius: the factor becomes a_i^2). Other shapes, and a
+sphere facing one: the marker-wise Eq. 19 between BCE markers of different bodies (and between a
+body's BCE markers and wall markers), f = -(3/2) pi mu h^2 (1/s* - 1/Delta_c) (v_ij . n) n with s*
+the gap between the two markers' surfaces. Gaps are floored at a hundredth of Delta_c so the force
+stays finite; an actual overlap is caught by the health check.
+"""
+
+import warp as wp
+
+from .bodies import BODY
+from .neighbours import CellGrid, cell_of, separation, stencil_segment
+
+wp.set_module_options({"enable_backward": False})
+
+SHAPE_SPHERE = wp.constant(0)
+SHAPE_ELLIPSOID = wp.constant(1)
+SHAPE_CYLINDER = wp.constant(2)
+
+WALLS_NONE = wp.constant(0)
+WALLS_CHANNEL = wp.constant(1)
+WALLS_PIPE = wp.constant(2)
+WALLS_DUCT = wp.constant(3)
+
+WALL = wp.constant(1)
+MIN_GAP_FRACTION = wp.constant(0.01)
+
+
+@wp.struct
+class WallGeometry:
+    """The domain's walls, for body-wall gaps: kind (WALLS_*), width w (channel gap, duct side) [m],
+    radius R (pipe) [m], and the periodic box for body-body minimum images."""
+
+    kind: int
+    width: float
+    radius: float
+    extent: wp.vec3
+    periodic: wp.vec3i
+
+
+@wp.func
+def lubrication_coefficient(effective_radius: float, gap: float, cutoff: float, viscosity: float) -> float:
+    """6 pi mu a_eff^2 (1/s - 1/Delta_c) of Eq. 18 for gap s < Delta_c, else 0 [N s/m]."""
+    if gap >= cutoff:
+        return 0.0
+    s = wp.max(gap, MIN_GAP_FRACTION * cutoff)
+    return 6.0 * wp.pi * viscosity * effective_radius * effective_radius * (1.0 / s - 1.0 / cutoff)
+
+
+@wp.func
+def wall_lubrication(radius: float, gap: float, towards_wall: wp.vec3, velocity: wp.vec3, cutoff: float,
+                     viscosity: float) -> wp.vec3:
+    """Eq. 18 against a wall at rest along its normal: a_eff = a, n the unit vector toward the wall."""
+    c = lubrication_coefficient(radius, gap, cutoff, viscosity)
+    return towards_wall * (-c * wp.dot(velocity, towards_wall))
+
+
+@wp.func
+def _min_image_vec(d: wp.vec3, walls: WallGeometry) -> wp.vec3:
+    r = d
+    for axis in range(3):
+        if walls.periodic[axis] == 1:
+            r[axis] = r[axis] - walls.extent[axis] * wp.round(r[axis] / walls.extent[axis])
+    return r
+
+
+@wp.kernel
+def sphere_lubrication(walls: WallGeometry, shape: wp.array(dtype=wp.int32), radii: wp.array(dtype=wp.vec3),
+                       position: wp.array(dtype=wp.vec3), velocity: wp.array(dtype=wp.vec3), count: int,
+                       cutoff: float, viscosity: float, lub_force: wp.array(dtype=wp.vec3)):
+    """Eq. 18 on each sphere from every other sphere and from the walls (one thread a body)."""
+    k = wp.tid()
+    force = wp.vec3(0.0)
+    if shape[k] == SHAPE_SPHERE:
+        xk = position[k]
+        vk = velocity[k]
+        ak = radii[k][0]
+        for j in range(count):
+            if j == k or shape[j] != SHAPE_SPHERE:
+                continue
+            sep = _min_image_vec(position[j] - xk, walls)
+            dist = wp.length(sep)
+            aj = radii[j][0]
+            n = sep / dist
+            c = lubrication_coefficient(ak * aj / (ak + aj), dist - ak - aj, cutoff, viscosity)
+            force -= n * (c * wp.dot(vk - velocity[j], n))
+        if walls.kind == WALLS_CHANNEL or walls.kind == WALLS_DUCT:
+            force += wall_lubrication(ak, xk[1] - ak, wp.vec3(0.0, -1.0, 0.0), vk, cutoff, viscosity)
+            force += wall_lubrication(ak, walls.width - xk[1] - ak, wp.vec3(0.0, 1.0, 0.0), vk, cutoff, viscosity)
+        if walls.kind == WALLS_DUCT:
+            force += wall_lubrication(ak, xk[2] - ak, wp.vec3(0.0, 0.0, -1.0), vk, cutoff, viscosity)
+            force += wall_lubrication(ak, walls.width - xk[2] - ak, wp.vec3(0.0, 0.0, 1.0), vk, cutoff, viscosity)
+        if walls.kind == WALLS_PIPE:
+            r = wp.sqrt(xk[1] * xk[1] + xk[2] * xk[2])
+            if r > 0.0:
+                outward = wp.vec3(0.0, xk[1] / r, xk[2] / r)
+                force += wall_lubrication(ak, walls.radius - r - ak, outward, vk, cutoff, viscosity)
+    lub_force[k] = force
+
+
+@wp.kernel
+def marker_lubrication(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                       kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32), first_bce: int,
+                       bce_body: wp.array(dtype=wp.int32), body_shape: wp.array(dtype=wp.int32),
+                       surface_depth: wp.array(dtype=float), h: float, cutoff: float, viscosity: float,
+                       bce_force: wp.array(dtype=wp.vec3)):
+    """Eq. 19, added to each BCE marker's force: pairs with markers of another body when either body
+    is not a sphere, and with wall markers when this body is not a sphere."""
+    i = wp.tid()
+    if kind[i] != BODY:
+        return
+    b = marker_id[i] - first_bce
+    own = bce_body[b]
+    own_sphere = body_shape[own] == SHAPE_SPHERE
+    xi = x[i]
+    di = surface_depth[i]
+    coeff = 1.5 * wp.pi * viscosity * h * h
+    force = wp.vec3(0.0)
+    home = cell_of(grid, xi)
+    for s in range(grid.segments):
+        seg = stencil_segment(grid, home, s)
+        for j in range(seg[0], seg[1]):
+            kj = kind[j]
+            if kj == BODY:
+                other = bce_body[marker_id[j] - first_bce]
+                if other == own or (own_sphere and body_shape[other] == SHAPE_SPHERE):
+                    continue
+            elif kj == WALL:
+                if own_sphere:
+                    continue
+            else:
+                continue
+            xij = separation(grid, xi, x[j])
+            dist = wp.length(xij)
+            gap = dist - di - surface_depth[j]
+            if gap >= cutoff or dist <= 0.0:
+                continue
+            n = xij / dist
+            g = wp.max(gap, MIN_GAP_FRACTION * cutoff)
+            force -= n * (coeff * (1.0 / g - 1.0 / cutoff) * wp.dot(v[i] - v[j], n))
+    bce_force[b] = bce_force[b] + force
+
+
+@wp.kernel
+def bodies_through_walls(walls: WallGeometry, kind: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
+                         surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
+                         flag: wp.array(dtype=float)):
+    """Sets flag[0] = 1 if the surface point of any BCE marker lies beyond a wall."""
+    i = wp.tid()
+    if kind[i] != BODY:
+        return
+    p = x[i] + surface_normal[i] * surface_depth[i]
+    outside = False
+    if walls.kind == WALLS_CHANNEL or walls.kind == WALLS_DUCT:
+        outside = p[1] < 0.0 or p[1] > walls.width
+    if walls.kind == WALLS_DUCT:
+        outside = outside or p[2] < 0.0 or p[2] > walls.width
+    if walls.kind == WALLS_PIPE:
+        outside = p[1] * p[1] + p[2] * p[2] > walls.radius * walls.radius
+    if outside:
+        flag[0] = 1.0

@@ -1,0 +1,140 @@
+"""Rigid bodies: Newton-Euler with Euler parameters, momentum exchange with the fluid, lubrication."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from solver import BodyConfig, BoxDomain, ChannelDomain, FluidConfig, PipeDomain, Simulation, SimulationConfig, TimeConfig
+from solver import shapes
+from solver.kernels import lubrication as lk
+
+DX = 1e-4
+
+
+def box(bodies, size=12, end_time=0.05, **changes):
+    return SimulationConfig(domain=BoxDomain(size=(size * DX,) * 3), spacing=DX,
+                            fluid=FluidConfig(reference_velocity=1e-3),
+                            time=TimeConfig(end_time=end_time, sample_interval=end_time), bodies=tuple(bodies), **changes)
+
+
+def test_torque_free_body_conserves_energy_and_angular_momentum(device):
+    """Eqs. 14-17 with no load, principal moments (1, 2, 3) x J0 and a generic spin: the midpoint
+    rule keeps the kinetic energy and the world angular momentum to 1e-4 over ~16 turns."""
+    body = BodyConfig(shape="ellipsoid", radii=(2 * DX, 3 * DX, 4 * DX), position=(6 * DX,) * 3,
+                      velocity=(0.0, 0.0, 0.0), angular_velocity=(30.0, 2.0, 40.0))
+    sim = Simulation(box([body]), device=device)
+    b = sim.bodies
+    inertia = np.array([1.0, 2.0, 3.0]) * b.inertia.numpy()[0].min()
+    b.inertia.assign(inertia[None, :].astype(np.float32))
+    b.omega.assign(np.array([[30.0, 2.0, 40.0]], dtype=np.float32))
+
+    def invariants():
+        q, w = b.orientation.numpy()[0].astype(float), b.omega.numpy()[0].astype(float)
+        return 0.5 * w @ (inertia * w), shapes.rotation_matrix(q) @ (inertia * w)
+
+    e0, l0 = invariants()
+    q_start = b.orientation.numpy()[0].copy()
+    dt = 2e-4
+    for _ in range(5000):  # t = 1 s, |w| = 50 rad/s: about 8 turns of the spin
+        b.save_start()
+        b.advance(0.5 * dt)
+        b.advance(dt)
+    e1, l1 = invariants()
+    assert e1 == pytest.approx(e0, rel=1e-4)
+    np.testing.assert_allclose(l1, l0, rtol=0, atol=1e-4 * np.linalg.norm(l0))
+    assert np.linalg.norm(b.orientation.numpy()[0]) == pytest.approx(1.0, abs=1e-6)
+    assert np.abs(b.orientation.numpy()[0] - q_start).max() > 0.1, "the body must have turned"
+
+
+def test_fluid_and_body_exchange_momentum_exactly(device):
+    """Periodic box, no walls, no body force: a moving sphere hands its momentum to the fluid, and
+    the total (fluid plus body) stays what it was to float32 round-off."""
+    sim = Simulation(box([BodyConfig.sphere(3 * DX, (6 * DX,) * 3, velocity=(1e-3, 2e-4, 0.0))]), device=device)
+
+    def momentum():
+        s = sim.state()
+        fluid = s["kind"] == 0
+        return (np.sum(s["mass"][fluid, None] * s["v"][fluid].astype(float), axis=0),
+                sim.bodies.masses[0] * sim.bodies.sample()["velocity"][0])
+
+    fluid0, body0 = momentum()
+    for _ in range(30):
+        sim.step()
+    fluid1, body1 = momentum()
+    assert np.linalg.norm(body1) < 0.5 * np.linalg.norm(body0), "the body must have slowed down"
+    np.testing.assert_allclose(fluid1 + body1, fluid0 + body0, rtol=0, atol=1e-6 * np.linalg.norm(body0))
+
+
+def test_neutrally_buoyant_sphere_at_rest_stays_put(device):
+    sim = Simulation(box([BodyConfig.sphere(3 * DX, (6 * DX,) * 3)], end_time=0.1), device=device)
+    ds = sim.run()
+    drift = np.linalg.norm(ds.body_position.values[-1, 0] - ds.body_position.values[0, 0])
+    assert drift < 1e-4 * DX
+    assert np.abs(ds.body_velocity.values).max() < 1e-8
+
+
+def test_body_crosses_the_periodic_boundary_and_travel_is_unwrapped(device):
+    """Fluid and sphere in uniform motion at U along x: after 1.25 box lengths the unwrapped travel
+    is U t, while the stored centre stays in the box."""
+    u = 3e-3  # Mach 0.3 against c_s = 10 mm/s: fewer steps per box length
+    config = box([BodyConfig.sphere(3 * DX, (6 * DX,) * 3, velocity=(u, 0.0, 0.0))], end_time=0.5)
+    sim = Simulation(config, device=device)
+    v = np.zeros((sim.fluid_count, 3))
+    v[:, 0] = u
+    sim.set_fluid_velocities(v)
+    ds = sim.run()
+    assert ds.body_travel.values[-1, 0] == pytest.approx(u * 0.5, rel=1e-3)
+    assert ds.body_position.values[-1, 0, 0] == pytest.approx(6 * DX + u * 0.5, rel=1e-3)
+    assert 0 <= sim.bodies.position.numpy()[0, 0] < 12 * DX
+
+
+def _lubrication_forces(config, device):
+    sim = Simulation(config, device=device)
+    b = sim.bodies
+    wp.launch(lk.sphere_lubrication, dim=b.count, device=sim.device,
+              inputs=[b.walls, b.shape, b.radii, b.position, b.velocity, b.count,
+                      config.lubrication_range, config.fluid.viscosity, b.lub_force])
+    return b.lub_force.numpy().astype(float)
+
+
+def test_sphere_sphere_lubrication_is_eq18(device):
+    """Two spheres (radii 3 dx and 4 dx) 0.3 dx apart closing at 1 mm/s, cut-off 0.5 dx:
+    F = -6 pi mu (a1 a2 / (a1 + a2))^2 (1/s - 1/Delta_c) v_n, equal and opposite."""
+    a1, a2, gap, cutoff = 3 * DX, 4 * DX, 0.3 * DX, 0.5 * DX
+    config = box([BodyConfig.sphere(a1, (5 * DX, 8 * DX, 8 * DX), velocity=(1e-3, 0, 0)),
+                  BodyConfig.sphere(a2, (5 * DX + a1 + a2 + gap, 8 * DX, 8 * DX), velocity=(0, 0, 0))],
+                 size=18, lubrication_cutoff=cutoff)
+    f = _lubrication_forces(config, device)
+    mu = config.fluid.viscosity
+    expected = -6 * np.pi * mu * (a1 * a2 / (a1 + a2)) ** 2 * (1 / gap - 1 / cutoff) * 1e-3
+    assert f[0, 0] == pytest.approx(expected, rel=1e-4)
+    assert f[1, 0] == pytest.approx(-expected, rel=1e-4)
+    assert np.abs(f[:, 1:]).max() < 1e-6 * abs(expected)
+
+
+def test_lubrication_vanishes_beyond_the_cutoff_and_for_tangential_motion(device):
+    a, cutoff = 3 * DX, 0.5 * DX
+    apart = box([BodyConfig.sphere(a, (5 * DX, 8 * DX, 8 * DX), velocity=(1e-3, 0, 0)),
+                 BodyConfig.sphere(a, (5 * DX + 2 * a + 0.6 * DX, 8 * DX, 8 * DX))], size=18, lubrication_cutoff=cutoff)
+    assert np.abs(_lubrication_forces(apart, device)).max() == 0
+    sliding = box([BodyConfig.sphere(a, (5 * DX, 8 * DX, 8 * DX), velocity=(0, 1e-3, 0)),
+                   BodyConfig.sphere(a, (5 * DX + 2 * a + 0.2 * DX, 8 * DX, 8 * DX))], size=18, lubrication_cutoff=cutoff)
+    assert np.abs(_lubrication_forces(sliding, device)).max() < 1e-12
+
+
+@pytest.mark.parametrize("domain_kind", ["channel", "pipe"])
+def test_sphere_wall_lubrication_is_eq18_with_an_infinite_wall_radius(domain_kind, device):
+    """A sphere 0.2 dx from the wall moving toward it at 1 mm/s: F = -6 pi mu a^2 (1/s - 1/Delta_c) v_n."""
+    a, gap, cutoff = 3 * DX, 0.2 * DX, 0.5 * DX
+    if domain_kind == "channel":
+        domain = ChannelDomain(width=20 * DX, length=12 * DX, depth=12 * DX)
+        centre, towards = (6 * DX, a + gap, 6 * DX), np.array([0, -1.0, 0])
+    else:
+        domain = PipeDomain(radius=10 * DX, length=12 * DX)
+        centre, towards = (6 * DX, 0.0, 10 * DX - a - gap), np.array([0, 0, 1.0])
+    config = SimulationConfig(domain=domain, spacing=DX, body_force=(5e-3, 0, 0),
+                              time=TimeConfig(end_time=0.1, sample_interval=0.1), lubrication_cutoff=cutoff,
+                              bodies=(BodyConfig.sphere(a, centre, velocity=tuple(1e-3 * towards)),))
+    f = _lubrication_forces(config, device)[0]
+    magnitude = 6 * np.pi * config.fluid.viscosity * a * a * (1 / gap - 1 / cutoff) * 1e-3
+    np.testing.assert_allclose(f, -magnitude * towards, rtol=1e-4, atol=1e-6 * magnitude)
