@@ -9,6 +9,7 @@ from . import shapes
 from .config import BodyConfig, BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
 from .geometry import MarkerSet, velocity_at
 from .kernels import bodies as bk
+from .kernels import boundaries as bd
 from .kernels import lubrication as lk
 from .kernels.sph import SPHParams
 from .state import DeviceMarkers
@@ -54,14 +55,27 @@ def initial_motion(config: SimulationConfig, body: BodyConfig) -> tuple[np.ndarr
     return velocity, omega
 
 
-def wall_geometry(config: SimulationConfig, markers: MarkerSet) -> lk.WallGeometry:
+def wall_geometry(config: SimulationConfig, markers: MarkerSet) -> bd.WallGeometry:
+    """The domain's walls as the kernels see them."""
     d = config.domain
-    g = lk.WallGeometry()
+    g = bd.WallGeometry()
     g.kind = {ChannelDomain: 1, PipeDomain: 2, DuctDomain: 3, BoxDomain: 0}[type(d)]
     g.width = getattr(d, "width", 0.0)
     g.radius = getattr(d, "radius", 0.0)
     g.extent = wp.vec3(*markers.extent)
     g.periodic = wp.vec3i(*(int(p) for p in markers.periodic))
+    return g
+
+
+def empty_body_geometry(device) -> bd.BodyGeometry:
+    """A BodyGeometry for runs without bodies (the kernels never read it)."""
+    g = bd.BodyGeometry()
+    g.first_bce = 0
+    g.bce_body = wp.zeros(1, dtype=wp.int32, device=device)
+    g.position = wp.zeros(1, dtype=wp.vec3, device=device)
+    g.orientation = wp.zeros(1, dtype=wp.quat, device=device)
+    g.shape = wp.zeros(1, dtype=wp.int32, device=device)
+    g.radii = wp.zeros(1, dtype=wp.vec3, device=device)
     return g
 
 
@@ -107,12 +121,14 @@ class BodySystem:
         self.bce_normal = arr(bm.normals, wp.vec3)
         self.bce_start = arr(bm.start, wp.int32)
         self.bce_force = wp.zeros(bm.count, dtype=wp.vec3, device=device)
+        self.bce_moment = wp.zeros(bm.count, dtype=wp.vec3, device=device)
 
         self.motion = arr([MOTION_CODES[b.motion] for b in config.bodies], wp.int32)
         self.shape = arr([SHAPE_CODES[b.shape] for b in config.bodies], wp.int32)
         self.planar = arr([int(b.shape == "cylinder") for b in config.bodies], wp.int32)
         self.radii = arr([b.radii for b in config.bodies], wp.vec3)
         self.mass = arr(self.masses, float)
+        self.volume = arr(self.volumes, float)
         self.inertia = arr([r["inertia"] for r in rows], wp.vec3)
         # the driving body force stands for a pressure gradient -dp/dx = rho f, which pushes on the
         # displaced volume of every body: rho_fluid V_b f
@@ -139,6 +155,14 @@ class BodySystem:
         self.params = p
         self.walls = wall_geometry(config, markers)
         self._flag = wp.zeros(1, dtype=float, device=device)
+        g = bd.BodyGeometry()
+        g.first_bce = self.first_bce
+        g.bce_body = self.bce_body
+        g.position = self.position
+        g.orientation = self.orientation
+        g.shape = self.shape
+        g.radii = self.radii
+        self.geometry = g
 
     # ------------------------------------------------------------------ stages
     def place_markers(self, m: DeviceMarkers, grid) -> None:
@@ -146,19 +170,20 @@ class BodySystem:
         wp.launch(bk.place_bce_markers, dim=m.count, device=self.device, inputs=[
             grid, m.kind, m.marker_id, self.first_bce, self.bce_body, self.bce_offset, self.bce_normal,
             self.position, self.velocity, self.orientation, self.omega, self.accel, self.alpha,
-            m.x, m.v, m.surface_normal, m.boundary_accel])
+            m.x, m.v, m.surface_normal, m.boundary_omega, m.boundary_accel])
 
     def compute_loads(self, m: DeviceMarkers, grid, params: SPHParams) -> None:
         """Force and torque on every body: BCE pair forces, marker-wise and sphere lubrication."""
         cfg = self.config
         wp.launch(bk.bce_fluid_forces, dim=m.count, device=self.device, inputs=[
-            grid, m.x, m.v, m.rho, m.pressure, m.mass, m.kind, m.marker_id, self.first_bce,
-            m.surface_normal, m.surface_depth, params, self.bce_force])
+            grid, m.x, m.v, m.rho, m.pressure, m.mass, m.kind, m.marker_id, m.surface_depth, m.boundary_omega,
+            self.geometry, params, self.bce_force, self.bce_moment])
         wp.launch(lk.marker_lubrication, dim=m.count, device=self.device, inputs=[
             grid, m.x, m.v, m.kind, m.marker_id, self.first_bce, self.bce_body, self.shape, m.surface_depth,
             cfg.smoothing_length, cfg.lubrication_range, cfg.fluid.viscosity, self.bce_force])
         wp.launch(bk.sum_body_loads, dim=self.count, device=self.device, inputs=[
-            self.bce_start, self.bce_force, self.bce_offset, self.orientation, self.force, self.torque])
+            self.bce_start, self.bce_force, self.bce_moment, self.bce_offset, self.orientation, self.omega,
+            self.volume, cfg.fluid.viscosity, self.force, self.torque])
         wp.launch(lk.sphere_lubrication, dim=self.count, device=self.device, inputs=[
             self.walls, self.shape, self.radii, self.position, self.velocity, self.count,
             cfg.lubrication_range, cfg.fluid.viscosity, self.lub_force])

@@ -5,14 +5,14 @@ step; rates at that midpoint advance the start state a whole step. Fluid and bod
 together within each stage: BCE markers are placed from the bodies' state, the fluid's rates and
 the bodies' loads are computed from the same markers, then both advance. Markers are re-binned and
 sorted by cell once per step; cells carry a margin over the kernel support so the midpoint
-evaluation may use the same bins.
+evaluation may use the same bins (and BCE markers may be binned half a step behind).
 """
 
 from __future__ import annotations
 
 import warp as wp
 
-from .bodies import BodySystem
+from .bodies import BodySystem, empty_body_geometry
 from .kernels import sph
 from .neighbours import CellList
 from .state import DeviceMarkers
@@ -24,13 +24,15 @@ EVALUATIONS_PER_STEP = 2
 class Integrator:
     """Launches the kernels of one step on ``markers`` binned by ``cells``, with ``bodies`` if any."""
 
-    def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, device,
+    def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, walls, device,
                  bodies: BodySystem | None = None):
         self.m = markers
         self.cells = cells
         self.params = params
+        self.walls = walls
         self.device = device
         self.bodies = bodies
+        self.body_geometry = bodies.geometry if bodies else empty_body_geometry(device)
         self._rho_new = wp.empty_like(markers.rho)
 
     def _launch(self, kernel, inputs):
@@ -48,7 +50,8 @@ class Integrator:
         self._boundary_conditions()
         self._launch(sph.xsph_correction, [g, m.x, m.v, m.rho, m.mass, m.kind, p, m.transport_velocity])
         self._launch(sph.fluid_rates, [g, m.x, m.v, m.transport_velocity, m.rho, m.pressure, m.mass,
-                                       m.kind, m.surface_normal, m.surface_depth, p, m.drho_dt, m.dv_dt])
+                                       m.kind, m.marker_id, m.surface_normal, m.surface_depth, m.boundary_omega,
+                                       self.walls, self.body_geometry, p, m.drho_dt, m.dv_dt])
 
     def reinitialise_density(self) -> None:
         """Density of the fluid from the Shepard-normalised summation (Eq. 9)."""
@@ -69,9 +72,9 @@ class Integrator:
     def step(self, dt: float, reinitialise: bool) -> None:
         """Advances fluid and bodies by dt [s]; re-initialises the density first when asked."""
         m, bodies = self.m, self.bodies
+        self.sort()  # BCE markers binned where the last stage placed them, half a step behind
         if bodies:
             bodies.place_markers(m, self.cells.grid)
-        self.sort()
         if reinitialise:
             self.reinitialise_density()
         wp.copy(m.x0, m.x)

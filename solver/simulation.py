@@ -15,7 +15,7 @@ import xarray as xr
 from . import dimensionless
 from .config import CELL_MARGIN, BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
 from .geometry import FLUID, build_markers
-from .bodies import BodySystem
+from .bodies import BodySystem, wall_geometry
 from .integrator import EVALUATIONS_PER_STEP, Integrator
 from .kernels import sph
 from .neighbours import DEFAULT_REACH, CellList
@@ -121,7 +121,8 @@ class Simulation:
         self.cells = CellList(markers.origin, markers.extent, markers.periodic,
                               CELL_MARGIN * config.kernel_support, markers.count, self.device, reach=neighbour_reach)
         self.bodies = BodySystem(config, markers, self.device) if config.bodies else None
-        self.integrator = Integrator(self.markers, self.cells, sph_params(config), self.device, self.bodies)
+        self.integrator = Integrator(self.markers, self.cells, sph_params(config), wall_geometry(config, markers),
+                                     self.device, self.bodies)
         if self.bodies:
             self.bodies.place_markers(self.markers, self.cells.grid)
         self._stats = wp.zeros(5, dtype=float, device=self.device)
@@ -182,12 +183,12 @@ class Simulation:
         def diverged(cause: str):
             raise SimulationDiverged(self.time, self.step_count, cause)
 
+        if self.bodies:
+            self._check_bodies(diverged)
         if non_finite:
             diverged("non-finite position, velocity, acceleration or density (NaN or inf)")
         if escaped:
             diverged("a fluid marker left the domain through a wall")
-        if self.bodies:
-            self._check_bodies(diverged)
         if max_dev > h.max_density_deviation:
             diverged(f"max |rho/rho0 - 1| = {max_dev:.3g} exceeds the bound {h.max_density_deviation:g}")
         mach = max_speed / self.config.sound_speed
@@ -206,11 +207,11 @@ class Simulation:
     def _check_bodies(self, diverged) -> None:
         b = self.bodies
         state = b.sample()
+        if b.through_walls(self.markers):
+            diverged("a body crossed a wall (its surface lies beyond the wall)")
         bad = [k for k in range(b.count) if not all(np.all(np.isfinite(v[k])) for v in state.values())]
         if bad:
             diverged(f"body {bad[0]} has a non-finite state (NaN or inf)")
-        if b.through_walls(self.markers):
-            diverged("a body crossed a wall (its surface lies beyond the wall)")
         pair = b.overlapping_spheres()
         if pair:
             diverged(f"bodies {pair[0]} and {pair[1]} overlap")

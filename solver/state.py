@@ -20,8 +20,8 @@ class DeviceMarkers:
 
     x [m], v [m/s], rho [kg/m^3], mass [kg], kind, marker_id (the index in the initial MarkerSet),
     and for boundary markers surface_normal (into the fluid) and surface_depth (behind the
-    surface) [m]: the persistent state, kept sorted by cell. pressure [Pa] and boundary_accel
-    [m/s^2] are set for every force evaluation; x0, v0, rho0 hold the state at the
+    surface) [m]: the persistent state, kept sorted by cell. pressure [Pa], boundary_accel
+    [m/s^2] and a BCE marker's boundary_omega (its body's angular velocity) [rad/s] are set for every force evaluation; x0, v0, rho0 hold the state at the
     start of the step; transport_velocity (XSPH, Eq. 10), drho_dt, dv_dt are the stage's rates.
     """
 
@@ -35,6 +35,7 @@ class DeviceMarkers:
     surface_depth: wp.array
     pressure: wp.array
     boundary_accel: wp.array
+    boundary_omega: wp.array
     x0: wp.array
     v0: wp.array
     rho0: wp.array
@@ -68,6 +69,7 @@ class DeviceMarkers:
             **state,
             pressure=zeros(float),
             boundary_accel=zeros(wp.vec3),
+            boundary_omega=zeros(wp.vec3),
             x0=zeros(wp.vec3),
             v0=zeros(wp.vec3),
             rho0=zeros(float),

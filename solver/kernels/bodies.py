@@ -9,12 +9,11 @@ in the body frame and renormalised every stage.
 
 import warp as wp
 
+from .boundaries import BodyGeometry, distance_to_body
 from .neighbours import CellGrid, cell_of, separation, stencil_segment, wrap_position
-from .sph import FLUID, SPHParams, kernel_gradient, no_slip_factor, pair_acceleration
+from .sph import BODY, FLUID, SPHParams, kernel_gradient, no_slip_difference, no_slip_factor, pair_acceleration
 
 wp.set_module_options({"enable_backward": False})
-
-BODY = wp.constant(2)
 
 MOTION_FREE = wp.constant(0)
 MOTION_NO_ROTATION = wp.constant(1)
@@ -29,8 +28,9 @@ def place_bce_markers(grid: CellGrid, kind: wp.array(dtype=wp.int32), marker_id:
                       body_omega: wp.array(dtype=wp.vec3), body_accel: wp.array(dtype=wp.vec3),
                       body_alpha: wp.array(dtype=wp.vec3),
                       x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), surface_normal: wp.array(dtype=wp.vec3),
-                      boundary_accel: wp.array(dtype=wp.vec3)):
-    """Position, velocity, surface normal and acceleration of each BCE marker from its body's state.
+                      boundary_omega: wp.array(dtype=wp.vec3), boundary_accel: wp.array(dtype=wp.vec3)):
+    """Position, velocity, surface normal, acceleration and the body's world angular velocity (for
+    the no-slip extrapolation) of each BCE marker, from its body's state.
 
     body_omega is the angular velocity in the body frame (omega'); body_alpha the world-frame
     angular acceleration.
@@ -46,16 +46,20 @@ def place_bce_markers(grid: CellGrid, kind: wp.array(dtype=wp.int32), marker_id:
     x[i] = wrap_position(grid, body_position[k] + r)
     v[i] = body_velocity[k] + wp.cross(omega, r)
     surface_normal[i] = wp.quat_rotate(q, bce_normal[b])
+    boundary_omega[i] = omega
     boundary_accel[i] = body_accel[k] + wp.cross(body_alpha[k], r) + wp.cross(omega, wp.cross(omega, r))
 
 
 @wp.kernel
 def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
                      rho: wp.array(dtype=float), pressure: wp.array(dtype=float), mass: wp.array(dtype=float),
-                     kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32), first_bce: int,
-                     surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
-                     params: SPHParams, bce_force: wp.array(dtype=wp.vec3)):
-    """Force of the fluid on each BCE marker: minus the pair forces it exerts on its fluid neighbours.
+                     kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
+                     surface_depth: wp.array(dtype=float), boundary_omega: wp.array(dtype=wp.vec3),
+                     bodies: BodyGeometry, params: SPHParams, bce_force: wp.array(dtype=wp.vec3),
+                     bce_moment: wp.array(dtype=wp.vec3)):
+    """Force of the fluid on each BCE marker (minus the pair forces it exerts on its fluid
+    neighbours) and the moment of those pair forces about the marker, each taken at the midpoint
+    of its pair, where the pair's stress acts (about the interface between marker and fluid).
 
     Each pair is evaluated with the same function and arguments as in fluid_rates, so momentum is
     exchanged exactly.
@@ -63,14 +67,17 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dty
     j = wp.tid()
     if kind[j] != BODY:
         return
+    b = marker_id[j] - bodies.first_bce
+    body = bodies.bce_body[b]
     xj = x[j]
     vj = v[j]
+    wj = boundary_omega[j]
     rhoj = rho[j]
     pj = pressure[j]
     mj = mass[j]
-    nj = surface_normal[j]
     dj = surface_depth[j]
     force = wp.vec3(0.0)
+    moment = wp.vec3(0.0)
     home = cell_of(grid, xj)
     for s in range(grid.segments):
         seg = stencil_segment(grid, home, s)
@@ -83,18 +90,32 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dty
                 continue
             grad = kernel_gradient(xij, wp.sqrt(r2), params)
             rhoi = rho[i]
-            vij = (v[i] - vj) * no_slip_factor(xij, nj, dj, params)
+            beta = no_slip_factor(distance_to_body(grid, bodies, body, x[i]), dj, params)
+            vij = no_slip_difference(v[i] - vj, xij, beta, wj)
             acc = pair_acceleration(xij, r2, grad, rhoi, pressure[i] / (rhoi * rhoi), vij, rhoj, pj, mj, params)
-            force -= acc * mass[i]
-    bce_force[marker_id[j] - first_bce] = force
+            pair = acc * (-mass[i])
+            force += pair
+            moment += wp.cross(xij * 0.5, pair)
+    bce_force[b] = force
+    bce_moment[b] = moment
 
 
 @wp.kernel
 def sum_body_loads(bce_start: wp.array(dtype=wp.int32), bce_force: wp.array(dtype=wp.vec3),
-                   bce_offset: wp.array(dtype=wp.vec3), body_orientation: wp.array(dtype=wp.quat),
+                   bce_moment: wp.array(dtype=wp.vec3), bce_offset: wp.array(dtype=wp.vec3),
+                   body_orientation: wp.array(dtype=wp.quat), body_omega: wp.array(dtype=wp.vec3),
+                   body_volume: wp.array(dtype=float), viscosity: float,
                    force: wp.array(dtype=wp.vec3), torque: wp.array(dtype=wp.vec3)):
-    """Force and torque about the centre on each body: sums over its BCE markers (one thread a body,
-    a fixed order, so the result is reproducible)."""
+    """Force and torque about the centre on each body: sums over its BCE markers of F_b and
+    r_b x F_b + M_b (one thread a body, a fixed order, so the result is reproducible), plus the
+    rotational traction the Laplacian viscous term leaves out.
+
+    Eq. 6 discretises mu lap(v), whose stress is mu grad(v): on a no-slip rigid surface it misses
+    mu grad(v)^T . n = -mu omega x n, the traction of the body's own rotation. Over a closed
+    surface its torque integrates to -mu (3V - V) omega = -2 mu V omega for any shape (with
+    int n r^T dS = V I), and its force to zero. Without it a sphere feels 2/3 of the Stokes torque
+    8 pi mu a^3 omega and a free sphere in shear spins about 1.5 times too fast.
+    """
     k = wp.tid()
     q = body_orientation[k]
     f = wp.vec3(0.0)
@@ -102,9 +123,9 @@ def sum_body_loads(bce_start: wp.array(dtype=wp.int32), bce_force: wp.array(dtyp
     for b in range(bce_start[k], bce_start[k + 1]):
         fb = bce_force[b]
         f += fb
-        t += wp.cross(wp.quat_rotate(q, bce_offset[b]), fb)
+        t += wp.cross(wp.quat_rotate(q, bce_offset[b]), fb) + bce_moment[b]
     force[k] = f
-    torque[k] = t
+    torque[k] = t - wp.quat_rotate(q, body_omega[k]) * (2.0 * viscosity * body_volume[k])
 
 
 @wp.struct

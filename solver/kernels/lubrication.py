@@ -11,34 +11,13 @@ stays finite; an actual overlap is caught by the health check.
 
 import warp as wp
 
-from .bodies import BODY
+from .boundaries import SHAPE_SPHERE, WALLS_CHANNEL, WALLS_DUCT, WALLS_PIPE, WallGeometry
 from .neighbours import CellGrid, cell_of, separation, stencil_segment
+from .sph import BODY, WALL
 
 wp.set_module_options({"enable_backward": False})
 
-SHAPE_SPHERE = wp.constant(0)
-SHAPE_ELLIPSOID = wp.constant(1)
-SHAPE_CYLINDER = wp.constant(2)
-
-WALLS_NONE = wp.constant(0)
-WALLS_CHANNEL = wp.constant(1)
-WALLS_PIPE = wp.constant(2)
-WALLS_DUCT = wp.constant(3)
-
-WALL = wp.constant(1)
 MIN_GAP_FRACTION = wp.constant(0.01)
-
-
-@wp.struct
-class WallGeometry:
-    """The domain's walls, for body-wall gaps: kind (WALLS_*), width w (channel gap, duct side) [m],
-    radius R (pipe) [m], and the periodic box for body-body minimum images."""
-
-    kind: int
-    width: float
-    radius: float
-    extent: wp.vec3
-    periodic: wp.vec3i
 
 
 @wp.func

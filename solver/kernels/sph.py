@@ -7,7 +7,10 @@ density extrapolated from the fluid around it (Adami, Hu & Adams 2012, JCP 231, 
 Eqs. 4-5 see a full kernel support next to a wall. In the viscous term of Eq. 6 a fluid-boundary
 pair uses the velocity difference beta (v_a - v_w), beta = min(beta_max, 1 + d_w / d_a), with
 d_w, d_a the distances of the boundary and fluid marker from the wall surface (Morris, Fox & Zhu
-1997, JCP 136, Eq. 31): the no-slip condition then holds at the surface itself.
+1997, JCP 136, Eq. 31): the no-slip condition then holds at the surface itself. d_a is the fluid
+marker's exact distance from the surface (kernels.boundaries), which matters on bodies only a few
+spacings across. For a rotating body the same extrapolation is applied to the fluid's velocity
+relative to the body's rigid motion, which adds -(beta - 1) omega x x_aw (no_slip_difference).
 """
 
 import warp as wp
@@ -15,10 +18,12 @@ import warp as wp
 # Forward-only kernels: no adjoints are compiled (half the compile time).
 wp.set_module_options({"enable_backward": False})
 
+from .boundaries import BodyGeometry, WallGeometry, distance_to_body, distance_to_wall
 from .neighbours import CellGrid, cell_of, separation, stencil_segment, wrap_position
 
 FLUID = wp.constant(0)
 WALL = wp.constant(1)
+BODY = wp.constant(2)
 
 
 @wp.struct
@@ -195,11 +200,22 @@ def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), rho: wp.array(dt
 
 
 @wp.func
-def no_slip_factor(xij: wp.vec3, normal_j: wp.vec3, depth_j: float, p: SPHParams) -> float:
-    """beta = min(beta_max, 1 + d_j / d_i) for fluid i and boundary marker j at depth d_j behind a
-    surface of unit normal n_j (into the fluid); d_i = n_j . x_ij - d_j (Morris et al. 1997)."""
-    depth_i = wp.max(wp.dot(normal_j, xij) - depth_j, 1.0e-6 * p.h)
-    return wp.min(p.max_slip_factor, 1.0 + depth_j / depth_i)
+def no_slip_factor(depth_i: float, depth_j: float, p: SPHParams) -> float:
+    """beta = min(beta_max, 1 + d_j / d_i) for a fluid marker at distance d_i from a surface and a
+    boundary marker at depth d_j behind it (Morris et al. 1997)."""
+    return wp.min(p.max_slip_factor, 1.0 + depth_j / wp.max(depth_i, 1.0e-6 * p.h))
+
+
+@wp.func
+def no_slip_difference(vij: wp.vec3, xij: wp.vec3, beta: float, omega_j: wp.vec3) -> wp.vec3:
+    """v_i - v_ghost for fluid i and boundary marker j moving rigidly with angular velocity omega_j.
+
+    The Morris extrapolation of the velocity relative to the rigid motion, w = v - v_rigid (zero on
+    the surface, ghost value -(d_j / d_i) w_i), gives v_i - v_ghost = beta (v_i - v_j)
+    - (beta - 1) omega_j x x_ij: exact for rigid motion plus a linear shear, and the wall formula
+    beta (v_i - v_w) when omega_j = 0.
+    """
+    return vij * beta - wp.cross(omega_j, xij) * (beta - 1.0)
 
 
 @wp.func
@@ -219,12 +235,15 @@ def pair_acceleration(xij: wp.vec3, r2: float, grad: wp.vec3, rho_i: float, p_ov
 def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
                 transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
                 pressure: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
-                surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
-                params: SPHParams, drho_dt: wp.array(dtype=float), dv_dt: wp.array(dtype=wp.vec3)):
+                marker_id: wp.array(dtype=wp.int32), surface_normal: wp.array(dtype=wp.vec3),
+                surface_depth: wp.array(dtype=float), boundary_omega: wp.array(dtype=wp.vec3),
+                walls: WallGeometry, bodies: BodyGeometry, params: SPHParams, drho_dt: wp.array(dtype=float),
+                dv_dt: wp.array(dtype=wp.vec3)):
     """Continuity (Eq. 4, with XSPH velocities) and momentum (Eqs. 5-6) for each fluid marker.
 
     Boundary neighbours enter the pressure term with their extrapolated pressure, and the viscous
-    term with the no-slip extrapolation described in the module docstring.
+    term with the no-slip extrapolation described in the module docstring (boundary_omega: the
+    angular velocity of a BCE marker's body; walls do not rotate).
     """
     i = wp.tid()
     if kind[i] != FLUID:
@@ -248,8 +267,13 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp
             rhoj = rho[j]
             mj = mass[j]
             vij = vi - v[j]
-            if kind[j] != FLUID:
-                vij = vij * no_slip_factor(xij, surface_normal[j], surface_depth[j], params)
+            if kind[j] == BODY:
+                body = bodies.bce_body[marker_id[j] - bodies.first_bce]
+                beta = no_slip_factor(distance_to_body(grid, bodies, body, xi), surface_depth[j], params)
+                vij = no_slip_difference(vij, xij, beta, boundary_omega[j])
+            elif kind[j] == WALL:
+                depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
+                vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
             drho += mj / rhoj * wp.dot(ti - transport_velocity[j], grad)
             acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, pressure[j], mj, params)
     drho_dt[i] = rhoi * drho

@@ -138,3 +138,109 @@ def test_sphere_wall_lubrication_is_eq18_with_an_infinite_wall_radius(domain_kin
     f = _lubrication_forces(config, device)[0]
     magnitude = 6 * np.pi * config.fluid.viscosity * a * a * (1 / gap - 1 / cutoff) * 1e-3
     np.testing.assert_allclose(f, -magnitude * towards, rtol=1e-4, atol=1e-6 * magnitude)
+
+
+def _couette(body, **changes):
+    """Channel of 20 dx, walls sliding at -U and +U (shear rate 2U/w, centre at rest), steady start."""
+    width = 20 * DX
+    return SimulationConfig(
+        domain=ChannelDomain(width=width, length=12 * DX, depth=12 * DX, bottom_wall_velocity=-1e-3, top_wall_velocity=1e-3),
+        spacing=DX, initial_velocity="steady", time=TimeConfig(end_time=0.05, sample_interval=0.05),
+        bodies=(body,), **changes)
+
+
+def test_free_sphere_in_shear_spins_up_to_half_the_vorticity(device):
+    """A torque-free sphere in simple shear rotates at half the vorticity, -gamma/2 about z (Stokes;
+    Mikulencak & Morris 2004 for the small finite-Re correction). Released without rotation at the
+    channel centre, it spins up within 10% of -gamma/2 after about 8 spin-up times rho a^2 / 15 mu
+    (measured: 1.05 gamma/2 with a/w = 0.15 here). Without the rotational-traction term of
+    kernels.bodies.sum_body_loads it spins at about 1.5 gamma/2."""
+    config = _couette(BodyConfig.sphere(3 * DX, (6 * DX, 10 * DX, 6 * DX), angular_velocity=(0.0, 0.0, 0.0)))
+    ds = Simulation(config, device=device).run()
+    shear = 2e-3 / (20 * DX)
+    omega = ds.body_angular_velocity.values[-1, 0]
+    assert omega[2] == pytest.approx(-0.5 * shear, rel=0.10)
+    assert np.abs(omega[:2]).max() < 0.05 * 0.5 * shear
+
+
+def test_rotation_suppressed_sphere_does_not_rotate(device):
+    config = _couette(BodyConfig.sphere(3 * DX, (6 * DX, 10 * DX, 6 * DX), motion="no_rotation"))
+    ds = Simulation(config, device=device).run()
+    assert np.all(ds.body_angular_velocity.values == 0)
+    assert np.all(ds.body_quaternion.values[..., 3] == 1)
+    assert np.abs(ds.body_torque.values[-1, 0, 2]) > 0, "the fluid exerts a torque that is not allowed to act"
+
+
+def test_fixed_sphere_stays_and_reports_the_drag(device):
+    """A fixed sphere on the axis of a pipe flow stays where it is and feels a drag along the flow."""
+    config = SimulationConfig(domain=PipeDomain(radius=10 * DX, length=12 * DX), spacing=DX, body_force=(1e-2, 0, 0),
+                              initial_velocity="steady", time=TimeConfig(end_time=0.02, sample_interval=0.02),
+                              bodies=(BodyConfig.sphere(3 * DX, (6 * DX, 0.0, 0.0), motion="fixed"),))
+    ds = Simulation(config, device=device).run()
+    assert np.all(ds.body_position.values[-1] == ds.body_position.values[0])
+    assert np.all(ds.body_velocity.values == 0)
+    fx, fy, fz = ds.body_force.values[-1, 0]
+    assert fx > 0 and abs(fy) < 0.05 * fx and abs(fz) < 0.05 * fx
+
+
+def test_cylinder_in_plane_poiseuille_drifts_towards_its_equilibrium(device):
+    """A neutrally buoyant cylinder (a/w = 0.125) released at y/w = 0.4 in steady plane Poiseuille
+    flow (Re_c = rho V a / mu = 12.7) drifts towards the wall, towards y/w = 0.27 (paper Table 2),
+    not back to the centre. 16 markers across, 200 steps (t* = t V / w = 0.27)."""
+    from solver.validation import minimal_periodic_extent
+
+    width, a = 1e-3, 1e-3 / 8
+    dx = width / 16
+    nu = 1e-6
+    v_mean = 12.7 * nu / a
+    config = SimulationConfig(
+        domain=ChannelDomain(width=width, length=2 * width, depth=minimal_periodic_extent(dx, 1.4)),
+        spacing=dx, body_force=(12 * nu * v_mean / width**2, 0, 0), initial_velocity="steady",
+        time=TimeConfig(end_time=1.0, sample_interval=1.0),
+        bodies=(BodyConfig.cylinder(a, (width, 0.4 * width, 0.0)),))
+    sim = Simulation(config, device=device)
+    ys = []
+    for k in range(200):
+        sim.step()
+        if k % 50 == 49:
+            ys.append(sim.bodies.sample()["position"][0, 1] / width)
+    assert ys[-1] < 0.4 - 5e-4, ys
+    assert ys[-1] < ys[1], "the drift keeps its direction"
+    assert sim.bodies.sample()["velocity"][0, 1] < 0
+
+
+def test_body_through_a_wall_stops_the_run(device):
+    """Validation keeps bodies off the walls at the start; the health check (here after every
+    step) stops a run whose body got through one."""
+    config = _couette(BodyConfig.sphere(3 * DX, (6 * DX, 10 * DX, 6 * DX)),
+                      ).replace(time=TimeConfig(end_time=0.05, sample_interval=0.05, control_interval=1))
+    sim = Simulation(config, device=device)
+    x = sim.bodies.position.numpy()
+    x[0, 1] = 1.5 * DX  # the sphere's surface now lies below the wall y = 0
+    sim.bodies.position.assign(x)
+    from solver import SimulationDiverged
+
+    with pytest.raises(SimulationDiverged, match="crossed a wall"):
+        sim.run()
+
+
+def test_snapshots_are_vtk_files_paraview_reads(tmp_path, device):
+    import meshio
+
+    from solver.snapshots import SnapshotWriter
+
+    config = _couette(BodyConfig.sphere(3 * DX, (6 * DX, 10 * DX, 6 * DX))).replace(
+        time=TimeConfig(end_time=0.02, sample_interval=0.01))
+    writer = SnapshotWriter(tmp_path, [0.0, 0.02], config)
+    sim = Simulation(config, device=device)
+    ds = sim.run(writer)
+    assert [p.name for p in writer.written] == ["snapshot_markers_00000.vtu", "snapshot_bodies_00000.vtu",
+                                                "snapshot_markers_00001.vtu", "snapshot_bodies_00001.vtu"]
+    markers = meshio.read(writer.written[2])
+    assert len(markers.points) == sim.marker_count
+    assert set(markers.point_data) == {"velocity", "pressure", "density", "kind"}
+    bodies = meshio.read(writer.written[3])
+    np.testing.assert_allclose(bodies.points[0], ds.body_position.values[-1, 0], rtol=1e-6)
+    np.testing.assert_allclose(bodies.point_data["orientation"][0], ds.body_quaternion.values[-1, 0], rtol=1e-6)
+    with pytest.raises(ValueError, match="must be a sample time"):
+        SnapshotWriter(tmp_path, [0.015], config)

@@ -95,3 +95,39 @@ def test_sound_speed_from_laminar_maximum():
     assert c.reference_velocity == pytest.approx(5e-3 * 4e-6 / (8 * 1e-6), rel=1e-6)  # u_max = f w^2 / (8 nu)
     assert c.sound_speed == pytest.approx(10 * c.reference_velocity)
     assert c.wall_layers == 3  # ceil(2 h / dx) with h = 1.4 dx
+
+
+from solver import BodyConfig  # noqa: E402
+
+
+@pytest.mark.parametrize("bodies, message", [
+    ((BodyConfig.sphere(3e-4, (5e-4, 1.9e-3, 5e-4)),), "bodies[0]: overlaps a wall"),
+    ((BodyConfig.sphere(3e-4, (5e-4, 1e-3, 5e-4)), BodyConfig.sphere(3e-4, (5e-4, 1.5e-3, 5e-4))),
+     "bodies[0]: overlaps bodies[1]"),
+    ((BodyConfig.sphere(3e-4, (5e-4, 1e-3, 5e-4)), BodyConfig.sphere(3e-4, (9.5e-4, 1e-3, 5e-4))),
+     "bodies[0]: overlaps bodies[1]"),  # across the periodic x face
+    ((BodyConfig.sphere(4.5e-4, (5e-4, 1e-3, 5e-4)),), "bodies[0]: does not fit the domain"),
+    ((BodyConfig.sphere(1e-4, (5e-4, 1e-3, 5e-4)),), "bodies[0].radii: the smallest semi-axis must span at least 2"),
+    ((BodyConfig(shape="cube", radii=(3e-4,) * 3, position=(5e-4, 1e-3, 5e-4)),), "bodies[0].shape: must be one of"),
+    ((BodyConfig(shape="sphere", radii=(3e-4, 2e-4, 3e-4), position=(5e-4, 1e-3, 5e-4)),), "must be equal for a sphere"),
+    ((BodyConfig.sphere(3e-4, (5e-4, 1e-3, 5e-4), orientation=(0, 0, 0, 2)),), "bodies[0].orientation: must be a unit"),
+    ((BodyConfig.sphere(3e-4, (5e-4, 1e-3, 5e-4), motion="spinning"),), "bodies[0].motion: must be one of"),
+    ((BodyConfig.sphere(3e-4, (1.2e-3, 1e-3, 5e-4)),), "bodies[0].position: its x must lie in [0, 0.001)"),
+    ((BodyConfig(shape="ellipsoid", radii=(6e-4, 2e-4, 2e-4), position=(5e-4, 1e-3, 5e-4)),),
+     "bodies[0]: does not fit the domain"),
+])
+def test_invalid_bodies_name_the_body_and_rule(bodies, message):
+    with pytest.raises(ValueError) as err:
+        channel(bodies=bodies)
+    assert message in str(err.value)
+
+
+def test_cylinders_only_in_channels_and_bodies_round_trip():
+    with pytest.raises(ValueError, match="bodies\\[0\\].shape: a cylinder spans the periodic depth of a channel"):
+        channel(domain=PipeDomain(radius=1e-3, length=1e-3), bodies=(BodyConfig.cylinder(3e-4, (5e-4, 0, 0)),))
+    with pytest.raises(ValueError, match="overlaps the pipe wall"):
+        channel(domain=PipeDomain(radius=1e-3, length=1e-3), bodies=(BodyConfig.sphere(3e-4, (5e-4, 6e-4, 5e-4)),))
+    config = channel(bodies=(BodyConfig.cylinder(3e-4, (5e-4, 8e-4, 0.0)),
+                             BodyConfig(shape="ellipsoid", radii=(2e-4, 2e-4, 3e-4), position=(5e-4, 1.5e-3, 5e-4),
+                                        orientation=(0.0, 0.0, 0.0, 1.0), motion="no_rotation", density=1100.0)))
+    assert SimulationConfig.from_json(config.to_json()) == config
