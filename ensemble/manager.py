@@ -1,0 +1,149 @@
+"""Drives one campaign to completion: lock, store, resume, submit, retry, record, report progress.
+
+Resuming is the normal case: a run whose result.nc exists is done and never recomputed (its
+status is repaired from the result if the previous manager died between the two writes); a run
+left "running" by a manager that died, a pending run, and a failed run are run again. Within one
+``pinch run`` a run gets ``1 + retries`` attempts; ``attempts`` in status.json counts them over
+every ``pinch run``. Results are written by this process only (workers return them), under a
+temporary name then renamed.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections import Counter, deque
+from dataclasses import dataclass
+from typing import Callable
+
+from .expand import Run, manifest
+from .lock import ManagerLock
+from .progress import Progress
+from .schema import Campaign
+from .store import RunStatus, Store
+from .task import TaskResult
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a ``pinch run`` ended: runs in the campaign, done (before and now), failed after all attempts."""
+
+    total: int
+    done: int
+    failed: int
+    computed: int
+
+
+def _say(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _apply(status: RunStatus, summary: dict) -> None:
+    for key, value in summary.items():
+        if hasattr(status, key):
+            setattr(status, key, value)
+
+
+def _repair(store: Store, run_id: str, status: RunStatus) -> None:
+    """Marks done a run whose complete result exists but whose status was not updated."""
+    a = store.result_attrs(run_id)
+    status.state, status.error = "done", None
+    status.wall_time, status.simulated_time, status.steps = a.get("wall_time"), a["simulated_time"], a.get("steps")
+    status.markers = int(a.get("fluid_markers", 0)) + int(a.get("boundary_markers", 0))
+    status.device, status.device_name, status.host = a.get("device"), a.get("device_name"), a.get("host")
+    status.versions = {"pinch": a.get("pinch_version"), "warp": a.get("warp_version"), "numpy": a.get("numpy_version")}
+    status.git_commit = a.get("git_commit")
+    store.set_status(run_id, status)
+
+
+def result_attributes(campaign: Campaign, run: Run, summary: dict) -> dict:
+    """Attributes added to a run's dataset in result.nc: who it is and what computed it."""
+    versions = summary.get("versions") or {}
+    return {"run_id": run.id, "campaign": campaign.name, "replica": run.replica, "seed": run.seed,
+            "pinch_version": versions.get("pinch"), "numpy_version": versions.get("numpy"),
+            "git_commit": summary.get("git_commit")}
+
+
+def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_factory: Callable[[], object],
+                 retries: int = 2, say: Callable[[str], None] = _say, progress: Progress | None = None) -> Outcome:
+    """Runs every run of ``campaign`` not yet done into ``store``; ``executor_factory`` is called only if
+    there is work. Raises LockHeld if another manager drives the store."""
+    store.directory.mkdir(parents=True, exist_ok=True)
+    with ManagerLock(store.directory) as lock:
+        if lock.stale:
+            say(f"note: the previous manager ({lock.stale}) stopped without releasing {store.directory}; taking over")
+        previous = store.prepare(campaign.text, manifest(campaign, runs),
+                                 {run.id: run.config.to_json(indent=2, sort_keys=True) for run in runs})
+        if previous is not None:
+            kept = len({r["id"] for r in previous["runs"]} - {r.id for r in runs})
+            say(f"note: {store.manifest_path} now lists this expansion (scale {campaign.scale}); "
+                f"{kept} runs of the previous one stay in the store, unlisted")
+        todo, done, redone = [], 0, Counter()
+        for run in runs:
+            store.remove_temporaries(run.id)
+            status = store.status(run.id)
+            if store.has_result(run.id):
+                if status.state != "done":
+                    _repair(store, run.id, status)
+                done += 1
+                continue
+            redone[status.state] += 1
+            todo.append(run)
+        left = ", ".join(f"{n} {state}" for state, n in sorted(redone.items()))
+        say(f"{campaign.name}: {len(runs)} runs, {done} done" + (f", to run: {left}" if todo else ""))
+        if not todo:
+            return Outcome(total=len(runs), done=done, failed=0, computed=0)
+        progress = progress or Progress(len(runs), already=done)
+        executor = executor_factory()
+        try:
+            return _drive(campaign, todo, store, executor, retries, progress, done, len(runs))
+        finally:
+            executor.close()
+
+
+def _drive(campaign, todo, store, executor, retries, progress, done, total) -> Outcome:
+    queue: deque[Run] = deque(todo)
+    in_flight: dict[str, Run] = {}
+    tries: Counter = Counter()
+    failed = computed = 0
+    try:
+        while queue or in_flight:
+            while queue and len(in_flight) < executor.capacity():
+                run = queue.popleft()
+                status = store.status(run.id)
+                status.state, status.attempts = "running", status.attempts + 1
+                store.set_status(run.id, status)
+                tries[run.id] += 1
+                executor.submit(run.id, run.config.to_json())
+                in_flight[run.id] = run
+            for result in executor.wait(timeout=1.0):
+                run = in_flight.pop(result.run_id)
+                if _record(campaign, run, result, store):
+                    done += 1
+                    computed += 1
+                elif tries[run.id] <= retries:
+                    queue.append(run)
+                else:
+                    failed += 1
+            progress.update(done, failed, len(in_flight))
+    except BaseException:
+        for run_id in in_flight:
+            status = store.status(run_id)
+            status.state = "pending"
+            store.set_status(run_id, status)
+        raise
+    finally:
+        progress.finish()
+    return Outcome(total=total, done=done, failed=failed, computed=computed)
+
+
+def _record(campaign: Campaign, run: Run, result: TaskResult, store: Store) -> bool:
+    """Stores a finished task's result and status; True if the run is done."""
+    status = store.status(run.id)
+    _apply(status, result.summary)
+    if result.error is None:
+        store.write_result(run.id, result.dataset, result_attributes(campaign, run, result.summary))
+        status.state, status.error = "done", None
+    else:
+        status.state, status.error = "failed", result.error
+    store.set_status(run.id, status)
+    return result.error is None

@@ -1,0 +1,203 @@
+"""Running campaigns with the real solver on tiny fluid-only configs: executors, resume, failures, lock."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+
+import numpy as np
+import xarray as xr
+
+from ensemble.executors import DaskExecutor, LocalExecutor
+from ensemble.expand import expand
+from ensemble.manager import run_campaign
+from ensemble.schema import load_campaign
+from ensemble.store import Store
+
+from .conftest import REPO, pinch
+from .helpers import DIE_FLAG, die_once
+
+
+def quiet(_message: str) -> None:
+    pass
+
+
+def run(path, root, factory, retries=2, scale=None):
+    campaign = load_campaign(path, scale)
+    runs = expand(campaign)
+    store = Store.for_campaign(root, campaign.name)
+    return run_campaign(campaign, runs, store, factory, retries=retries, say=quiet), store, runs
+
+
+def datasets(store, runs):
+    out = {}
+    for r in runs:
+        with xr.open_dataset(store.result_path(r.id), engine="netcdf4") as ds:
+            out[r.id] = ds.load()
+    return out
+
+
+DASK_SCRIPT = """
+import json, sys
+from ensemble.executors import DaskExecutor
+from ensemble.expand import expand
+from ensemble.manager import run_campaign
+from ensemble.schema import load_campaign
+from ensemble.store import Store
+from warp._src import context
+
+if __name__ == "__main__":
+    campaign = load_campaign(sys.argv[1])
+    runs = expand(campaign)
+    outcome = run_campaign(campaign, runs, Store.for_campaign(sys.argv[2], campaign.name),
+                           lambda: DaskExecutor(cpu_workers=2), say=lambda m: None)
+    print(json.dumps({"done": outcome.done, "warp_initialised_here": context.runtime is not None}))
+"""
+
+
+def test_local_and_dask_executors_complete_a_campaign_with_identical_results(tiny, tmp_path):
+    path = tiny(replicas=8)
+    outcome, local_store, runs = run(path, tmp_path / "local", lambda: LocalExecutor(device="cpu"))
+    assert (outcome.total, outcome.done, outcome.failed, outcome.computed) == (8, 8, 0, 8)
+
+    script = tmp_path / "dask_run.py"
+    script.write_text(DASK_SCRIPT)
+    out = subprocess.run([sys.executable, str(script), str(path), str(tmp_path / "dask")], cwd=REPO,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout.strip().splitlines()[-1])
+    assert report == {"done": 8, "warp_initialised_here": False}  # the dask manager never touched a device
+
+    dask_store = Store.for_campaign(tmp_path / "dask", "tiny")
+    local, remote = datasets(local_store, runs), datasets(dask_store, runs)
+    for run_id, ds in local.items():
+        for name in ds.data_vars:
+            np.testing.assert_array_equal(ds[name].values, remote[run_id][name].values)
+        assert ds.attrs["run_id"] == run_id and ds.attrs["campaign"] == "tiny"
+        assert ds.kinetic_energy.attrs["units"] == "J"
+    ke = [ds.kinetic_energy.values[-1] for ds in local.values()]
+    assert len(set(ke)) == 8  # the replicas' seeds jitter the markers differently
+
+    for store in (local_store, dask_store):
+        manifest = json.loads(store.manifest_path.read_text())
+        assert [r["id"] for r in manifest["runs"]] == [r.id for r in runs]
+        assert (store.directory / "campaign.toml").read_text() == path.read_text()
+        for r in runs:
+            s = store.status(r.id)
+            assert (s.state, s.attempts, s.error, s.device, s.markers) == ("done", 1, None, "cpu", 1134)
+            assert s.steps > 0 and s.simulated_time == 0.02 and s.versions["warp"] and s.host
+            assert json.loads((store.run_dir(r.id) / "config.json").read_text())["seed"] == r.seed
+
+
+def wait_for(predicate, timeout=120.0):
+    start = time.monotonic()
+    while not predicate():
+        assert time.monotonic() - start < timeout, "timed out"
+        time.sleep(0.05)
+
+
+def test_killed_manager_resumes_without_recomputing_or_partial_files(tiny, tmp_path):
+    path = tiny(replicas=8, end_time=0.5, sample_interval=0.25)
+    root = tmp_path / "store"
+    runs = expand(load_campaign(path))
+    store = Store.for_campaign(root, "tiny")
+    manager = pinch("run", str(path), "--root", str(root), "--device", "cpu")
+    wait_for(lambda: sum(store.has_result(r.id) for r in runs) >= 2)
+    manager.send_signal(signal.SIGKILL)
+    manager.wait()
+    finished = {r.id: os.stat(store.result_path(r.id)) for r in runs if store.has_result(r.id)}
+    assert 2 <= len(finished) < len(runs), "the manager finished before it was killed: make the runs longer"
+    left = Counter(store.status(r.id).state for r in runs if r.id not in finished)
+    interrupted = [r.id for r in runs if r.id not in finished and store.status(r.id).state == "running"]
+    assert len(interrupted) <= 1 and set(left) <= {"pending", "running"}
+
+    again = pinch("run", str(path), "--root", str(root), "--device", "cpu")
+    out, err = again.communicate(timeout=300)
+    assert again.returncode == 0, err
+    assert "stopped without releasing" in err
+    assert "to run: " + ", ".join(f"{n} {state}" for state, n in sorted(left.items())) in err
+    for r in runs:
+        s = store.status(r.id)
+        assert s.state == "done"
+        assert s.attempts == (2 if r.id in interrupted else 1)
+        with xr.open_dataset(store.result_path(r.id), engine="netcdf4") as ds:
+            assert ds.time.values[-1] == 0.5
+        assert not list(store.run_dir(r.id).glob("*.tmp-*"))
+    for run_id, before in finished.items():  # nothing finished was recomputed
+        after = os.stat(store.result_path(run_id))
+        assert (after.st_ino, after.st_mtime_ns) == (before.st_ino, before.st_mtime_ns)
+
+
+def test_a_result_whose_status_was_not_written_counts_as_done(tiny, tmp_path):
+    """A manager killed between renaming result.nc and writing status.json: the result is kept."""
+    path = tiny(replicas=1)
+    _, store, runs = run(path, tmp_path, lambda: LocalExecutor(device="cpu"))
+    before = store.status(runs[0].id)
+    stat = os.stat(store.result_path(runs[0].id))
+    store.set_status(runs[0].id, type(before)(state="running", attempts=1))
+    outcome, store, runs = run(path, tmp_path, lambda: LocalExecutor(device="cpu"))
+    assert (outcome.done, outcome.computed) == (1, 0)
+    after = store.status(runs[0].id)
+    assert (after.state, after.attempts, after.steps, after.markers, after.simulated_time, after.versions) == \
+           ("done", 1, before.steps, before.markers, before.simulated_time, before.versions)
+    assert os.stat(store.result_path(runs[0].id)).st_mtime_ns == stat.st_mtime_ns
+
+
+DIVERGING = """
+control_interval = 2
+
+[sweep]
+base.time.fixed_time_step = [3.0e-3, 0.05]
+"""
+
+
+def test_a_diverging_run_fails_after_the_retry_limit_and_the_rest_finish(tiny, tmp_path):
+    path = tiny(replicas=2, end_time=0.2, sample_interval=0.1, extra=DIVERGING)
+    outcome, store, runs = run(path, tmp_path, lambda: LocalExecutor(device="cpu"), retries=1)
+    assert (outcome.done, outcome.failed) == (2, 2)
+    for r in runs:
+        s = store.status(r.id)
+        if r.parameters["base.time.fixed_time_step"] == 0.05:
+            assert (s.state, s.attempts) == ("failed", 2)
+            assert s.error.startswith("SimulationDiverged: simulation diverged at t = 0.1 s (step 2): CFL violated")
+            assert s.steps == 2 and not store.has_result(r.id)
+        else:
+            assert (s.state, s.attempts, s.error) == ("done", 1, None)
+    outcome, store, runs = run(path, tmp_path, lambda: LocalExecutor(device="cpu"), retries=0)
+    assert (outcome.done, outcome.failed, outcome.computed) == (2, 2, 0)  # failed runs are retried, done ones kept
+    assert sorted(store.status(r.id).attempts for r in runs) == [1, 1, 3, 3]
+
+
+def test_a_killed_worker_fails_the_attempt_and_the_retry_succeeds(tiny, tmp_path, monkeypatch):
+    monkeypatch.setenv(DIE_FLAG, str(tmp_path / "died"))
+    path = tiny(replicas=1)
+    outcome, store, runs = run(path, tmp_path, lambda: DaskExecutor(cpu_workers=1, task=die_once), retries=0)
+    s = store.status(runs[0].id)
+    assert (outcome.failed, s.state, s.attempts) == (1, "failed", 1)
+    assert s.error.startswith("worker lost: KilledWorker")
+    outcome, store, runs = run(path, tmp_path, lambda: DaskExecutor(cpu_workers=1, task=die_once), retries=0)
+    s = store.status(runs[0].id)
+    assert (outcome.done, s.state, s.attempts, s.error) == (1, "done", 2, None)
+
+
+def test_a_second_manager_refuses_while_the_first_drives_the_campaign(tiny, tmp_path):
+    path = tiny(replicas=4, end_time=0.5, sample_interval=0.25)
+    root = tmp_path / "store"
+    runs = expand(load_campaign(path))
+    store = Store.for_campaign(root, "tiny")
+    first = pinch("run", str(path), "--root", str(root), "--device", "cpu")
+    try:
+        wait_for(lambda: store.run_dir(runs[0].id).exists() and store.status(runs[0].id).state == "running")
+        second = pinch("run", str(path), "--root", str(root), "--device", "cpu")
+        out, err = second.communicate(timeout=120)
+        assert second.returncode == 2
+        assert f"pinch: error: {store.directory} is being driven by another pinch manager (pid {first.pid} on host" in err
+        assert first.poll() is None
+    finally:
+        first.kill()
+        first.wait()
