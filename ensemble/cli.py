@@ -1,12 +1,19 @@
 """The ``pinch`` command line: thin wrappers that parse arguments and call the packages.
 
-Heavy imports (warp, xarray) happen inside the commands, so ``pinch --help`` is instant.
+Heavy imports (warp, xarray, dask) happen inside the commands, so ``pinch --help`` is instant.
+Exit status: 0 success, 1 some runs failed, 2 the command could not start (a bad campaign file,
+bad options, a campaign directory driven by another manager).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+
+class UsageError(Exception):
+    """Options that cannot work together; the message says what to change."""
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -31,21 +38,148 @@ def _validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _load(args: argparse.Namespace):
+    from .expand import expand
+    from .schema import load_campaign
+
+    campaign = load_campaign(args.campaign, args.scale)
+    return campaign, expand(campaign)
+
+
+def _executor_factory(args: argparse.Namespace):
+    dask_options = [name for name, value in (("--gpus", args.gpus), ("--workers", args.workers),
+                                             ("--scheduler", args.scheduler)) if value]
+    executor = args.executor or ("dask" if dask_options else "local")
+    if executor == "local":
+        if dask_options:
+            raise UsageError(f"{', '.join(dask_options)} apply to --executor dask")
+        from .executors import LocalExecutor
+
+        return lambda: LocalExecutor(device=args.device)
+    if args.device:
+        raise UsageError("--device applies to --executor local; dask workers take their device from --gpus")
+    if args.scheduler and (args.gpus or args.workers):
+        raise UsageError("--scheduler uses the workers of a running cluster; --gpus and --workers start local ones")
+    if not dask_options:
+        raise UsageError("--executor dask needs --gpus 0,1,... (a worker per GPU), --workers N (CPU workers) "
+                         "or --scheduler tcp://HOST:PORT")
+    gpus = [g.strip() for g in args.gpus.split(",") if g.strip()] if args.gpus else []
+    from .executors import DaskExecutor
+
+    return lambda: DaskExecutor(gpus=gpus, cpu_workers=args.workers or 0, scheduler=args.scheduler)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .manager import run_campaign
+    from .store import Store
+
+    factory = _executor_factory(args)
+    campaign, runs = _load(args)
+    store = Store.for_campaign(args.root, campaign.name)
+    outcome = run_campaign(campaign, runs, store, factory, retries=args.retries)
+    print(f"{campaign.name}: {outcome.done}/{outcome.total} done ({outcome.computed} computed now), "
+          f"{outcome.failed} failed; store {store.directory}")
+    if outcome.failed:
+        print(f"see the errors with: pinch status {store.directory}")
+    return 1 if outcome.failed else 0
+
+
+def _status(args: argparse.Namespace) -> int:
+    from .status import status_table
+    from .store import Store
+
+    path = Path(args.campaign)
+    if path.is_dir():
+        if args.scale:
+            raise UsageError("--scale applies to a campaign file; a store directory holds its own expansion")
+        store = Store(path)
+        if not store.manifest_path.exists():
+            raise UsageError(f"{path} is not a campaign directory (no manifest.json)")
+        runs = store.manifest()["runs"]
+    else:
+        campaign, expanded = _load(args)
+        store = Store.for_campaign(args.root, campaign.name)
+        runs = [run.manifest_entry() for run in expanded]
+    print(status_table(store, runs))
+    return 0
+
+
+def _estimate(args: argparse.Namespace) -> int:
+    from .estimate import estimate, find_rate, table
+
+    campaign, runs = _load(args)
+    rate = find_rate(args.rate, Path(args.benchmark) if args.benchmark else None)
+    print(f"{campaign.name}" + (f" (scale {campaign.scale})" if campaign.scale else "") + f": {len(runs)} runs")
+    print(table(runs, estimate(runs, rate), rate))
+    return 0
+
+
+def _root_default() -> str:
+    from .store import default_root
+
+    return str(default_root())
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pinch", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
+
     validate = commands.add_parser("validate", help="run a verification case against its analytical solution")
     validate.add_argument("case", choices=["poiseuille", "pipe"],
                           help="poiseuille: transient plane Poiseuille (paper Table 1); pipe: pipe flow from rest")
     validate.add_argument("--markers-across", type=int, default=20, help="fluid markers across the gap (default 20)")
     validate.add_argument("--device", default=None, help='"cpu", "cuda:0", ... (default: first GPU, else CPU)')
     validate.set_defaults(handler=_validate)
+
+    def campaign_arguments(p: argparse.ArgumentParser, what: str) -> None:
+        p.add_argument("campaign", help=what)
+        p.add_argument("--scale", default=None, help="apply the file's [scale.NAME] overrides (e.g. ci, gpu, paper)")
+
+    def root_argument(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--root", default=_root_default(),
+                       help="run store root; the campaign lives in ROOT/<name> (default: $PINCH_RUNS, else ./runs)")
+
+    run = commands.add_parser("run", help="run a campaign's runs that are not done yet (resumes, retries)")
+    campaign_arguments(run, "campaign file (TOML)")
+    root_argument(run)
+    run.add_argument("--executor", choices=["local", "dask"], default=None,
+                     help="local: in this process, one device (default); dask: dask.distributed workers")
+    run.add_argument("--device", default=None, help='local executor: "cpu", "cuda:0", ... (default: first GPU, else CPU)')
+    run.add_argument("--gpus", default=None, help="dask: comma-separated GPU ids, one single-threaded worker each")
+    run.add_argument("--workers", type=int, default=None, help="dask: CPU-only worker processes to start")
+    run.add_argument("--scheduler", default=None, help="dask: address of a running scheduler, e.g. tcp://host:8786")
+    run.add_argument("--retries", type=int, default=2, help="further attempts for a failed run (default 2)")
+    run.set_defaults(handler=_run)
+
+    status = commands.add_parser("status", help="table of a campaign's runs: states, failures and their errors")
+    campaign_arguments(status, "campaign file (TOML) or campaign store directory")
+    root_argument(status)
+    status.set_defaults(handler=_status)
+
+    estimate = commands.add_parser("estimate", help="markers, steps and projected GPU-hours per run and in total")
+    campaign_arguments(estimate, "campaign file (TOML)")
+    estimate.add_argument("--rate", type=float, default=None, help="marker-evaluations per second to assume")
+    estimate.add_argument("--benchmark", default=None,
+                          help="throughput JSON of benchmarks/throughput.py (default: newest in reports/benchmarks/)")
+    estimate.set_defaults(handler=_estimate)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return args.handler(args)
+    if getattr(args, "retries", 0) < 0:
+        print("pinch: error: --retries must be >= 0", file=sys.stderr)
+        return 2
+    try:
+        return args.handler(args)
+    except Exception as exc:
+        from .lock import LockHeld
+        from .tables import CampaignError
+
+        if isinstance(exc, (CampaignError, LockHeld, UsageError)):
+            print(f"pinch: error: {exc}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

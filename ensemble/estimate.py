@@ -1,0 +1,119 @@
+"""The cost of a campaign before running it: markers, steps, marker-evaluations and GPU-hours.
+
+markers: ``solver.geometry.build_markers(config).count`` (exact); steps: per sample interval,
+ceil(interval / dt) with dt the fixed time step or the stable step of the developed flow
+(``step_limits`` at |v|max = V_max and |a|max = |f|); marker-evaluations = markers x
+EVALUATIONS_PER_STEP x steps; GPU-hours = marker-evaluations / rate, the rate measured by
+benchmarks/throughput.py (interpolated in log-log by marker count), or an assumed default.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+#: Marker-evaluations per second assumed when no benchmark is found: an H100 at the plain Warp rate
+#: of about 1e6 markers (DESIGN.md, "Cost model").
+DEFAULT_RATE = 2.0e8
+BENCHMARK_DIR = Path("reports") / "benchmarks"
+
+
+@dataclass(frozen=True)
+class Rate:
+    """Marker-evaluations per second as a function of the marker count, and where it comes from."""
+
+    source: str
+    at: Callable[[int], float]
+
+
+@dataclass(frozen=True)
+class Cost:
+    run_id: str
+    markers: int
+    steps: int
+    evaluations: float
+    gpu_hours: float
+
+
+def steps(config) -> int:
+    """Time steps to the end time at the developed flow's stable step, shortened to land on sample times."""
+    from solver.simulation import step_limits
+
+    t = config.time
+    dt = t.fixed_time_step or step_limits(config, config.reference_velocity, float(np.linalg.norm(config.body_force))).stable
+    full = int(math.floor(t.end_time / t.sample_interval + 1e-9))
+    rest = t.end_time - full * t.sample_interval
+    per_interval = math.ceil(t.sample_interval / dt - 1e-9)
+    return full * per_interval + (math.ceil(rest / dt - 1e-9) if rest > 1e-9 * t.end_time else 0)
+
+
+def measured_rate(path: Path) -> Rate:
+    """The rate from a benchmarks/throughput.py JSON file ({"results": [{"markers", "marker_evaluations_per_s"}]})."""
+    from solver.neighbours import DEFAULT_REACH
+
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    rows = [r for r in data.get("results", []) if r.get("reach", DEFAULT_REACH) == DEFAULT_REACH]
+    rows = sorted((float(r["markers"]), float(r["marker_evaluations_per_s"]), r.get("device_name", "?")) for r in rows)
+    if not rows:
+        raise ValueError(f"{path}: no results with markers and marker_evaluations_per_s")
+    log_n = np.log([r[0] for r in rows])
+    log_rate = np.log([r[1] for r in rows])
+    devices = ", ".join(sorted({r[2] for r in rows}))
+    span = f"{int(rows[0][0])}" if len(rows) == 1 else f"{int(rows[0][0])}..{int(rows[-1][0])}"
+    return Rate(source=f"measured: {path} ({devices}; {len(rows)} sizes, {span} markers; log-log interpolation, "
+                       f"held constant outside)",
+                at=lambda n: float(np.exp(np.interp(math.log(max(n, 1)), log_n, log_rate))))
+
+
+def find_rate(rate: float | None = None, benchmark: Path | None = None, directory: Path = BENCHMARK_DIR) -> Rate:
+    """An explicit ``rate``, else ``benchmark``, else the newest JSON in ``directory``, else DEFAULT_RATE."""
+    if rate is not None:
+        return Rate(source="given with --rate", at=lambda n: rate)
+    if benchmark is not None:
+        return measured_rate(benchmark)
+    found = sorted(Path(directory).glob("*.json"), key=lambda p: p.stat().st_mtime) if Path(directory).is_dir() else []
+    for path in reversed(found):
+        try:
+            return measured_rate(path)
+        except (ValueError, KeyError, TypeError):
+            continue
+    return Rate(source=f"ASSUMED {DEFAULT_RATE:.3g} marker-evaluations/s (an H100; no benchmark JSON under "
+                       f"{directory}/; measure one with benchmarks/throughput.py)", at=lambda n: DEFAULT_RATE)
+
+
+def estimate(runs, rate: Rate) -> list[Cost]:
+    """The cost of each run; runs with the same geometry share one marker count."""
+    from solver.geometry import build_markers
+    from solver.integrator import EVALUATIONS_PER_STEP
+
+    counted: dict[str, int] = {}
+    costs = []
+    for run in runs:
+        key = run.config.replace(seed=0, jitter=0.0).to_json(sort_keys=True)
+        if key not in counted:
+            counted[key] = build_markers(run.config).count
+        markers = counted[key]
+        n = steps(run.config)
+        evaluations = float(markers) * EVALUATIONS_PER_STEP * n
+        costs.append(Cost(run.id, markers, n, evaluations, evaluations / rate.at(markers) / 3600.0))
+    return costs
+
+
+def table(runs, costs: list[Cost], rate: Rate) -> str:
+    """The estimate as text: one line per run, the total, and the rate used."""
+    lines = [f"{'run':<10} {'replica':>7} {'markers':>10} {'steps':>10} {'marker-evals':>13} {'GPU-h':>9}  parameters"]
+    for run, c in zip(runs, costs):
+        params = ", ".join(f"{k}={v}" for k, v in run.parameters.items())
+        lines.append(f"{c.run_id:<10} {run.replica:>7} {c.markers:>10} {c.steps:>10} {c.evaluations:>13.3g} "
+                     f"{c.gpu_hours:>9.3g}  {params}")
+    total_evals = sum(c.evaluations for c in costs)
+    total_hours = sum(c.gpu_hours for c in costs)
+    lines.append(f"{'total':<10} {len(costs):>7} {'':>10} {sum(c.steps for c in costs):>10} {total_evals:>13.3g} "
+                 f"{total_hours:>9.3g}")
+    lines.append(f"rate: {rate.source}")
+    return "\n".join(lines)

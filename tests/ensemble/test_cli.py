@@ -1,0 +1,123 @@
+"""The pinch command line: run, status, estimate, their options, and the progress display."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+
+import pytest
+
+from ensemble.cli import build_parser, main
+from ensemble.estimate import DEFAULT_RATE, estimate, find_rate, steps
+from ensemble.expand import expand
+from ensemble.progress import Progress
+from ensemble.schema import load_campaign
+from solver import Simulation
+
+from .conftest import REPO
+
+
+def test_help_is_instant_and_imports_no_heavy_package():
+    code = ("import sys; from ensemble.cli import build_parser; build_parser().format_help(); "
+            "print(sorted(m for m in ('warp', 'dask', 'distributed', 'xarray', 'netCDF4', 'solver') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_validate_keeps_its_arguments():
+    args = build_parser().parse_args(["validate", "pipe", "--markers-across", "12", "--device", "cpu"])
+    assert (args.case, args.markers_across, args.device) == ("pipe", 12, "cpu")
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--gpus", "0", "--executor", "local"], "--gpus apply to --executor dask"),
+    (["--executor", "dask"], "--executor dask needs --gpus 0,1,... (a worker per GPU), --workers N"),
+    (["--scheduler", "tcp://h:8786", "--workers", "2"], "--scheduler uses the workers of a running cluster"),
+    (["--executor", "dask", "--workers", "1", "--device", "cpu"], "--device applies to --executor local"),
+])
+def test_executor_options_that_cannot_work_together(tiny, tmp_path, capsys, options, message):
+    assert main(["run", str(tiny()), "--root", str(tmp_path / "s"), *options]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_status_shows_states_and_the_errors_of_failures(tiny, tmp_path, capsys):
+    path = tiny(replicas=1, end_time=0.2, sample_interval=0.1,
+                extra="control_interval = 2\n\n[sweep]\nbase.time.fixed_time_step = [3.0e-3, 0.05]\n")
+    root = str(tmp_path / "s")
+    assert main(["run", str(path), "--root", root, "--device", "cpu", "--retries", "0"]) == 1
+    capsys.readouterr()
+    assert main(["status", str(path), "--root", root]) == 0
+    by_file = capsys.readouterr().out
+    assert main(["status", str(tmp_path / "s" / "tiny")]) == 0
+    by_directory = capsys.readouterr().out
+    assert by_file == by_directory
+    lines = by_file.splitlines()
+    assert lines[0].endswith("tiny: 2 runs")
+    assert " done " in lines[2] and "base.time.fixed_time_step=0.003" in lines[2]
+    assert " failed " in lines[3] and "base.time.fixed_time_step=0.05" in lines[3]
+    assert "totals: 0 pending, 0 running, 1 done, 1 failed" in by_file
+    assert "(failed, 1 attempts): SimulationDiverged: simulation diverged at t = 0.1 s (step 2): CFL violated" in by_file
+
+
+def test_estimate_counts_the_markers_and_steps_a_run_takes(tiny):
+    runs = expand(load_campaign(tiny(replicas=1, end_time=0.1, sample_interval=0.05)))
+    (cost,) = estimate(runs, find_rate(rate=1e6))
+    ds = Simulation(runs[0].config, device="cpu").run()
+    assert cost.markers == ds.attrs["fluid_markers"] + ds.attrs["boundary_markers"]
+    assert cost.steps == pytest.approx(ds.attrs["steps"], rel=0.1)
+    assert cost.evaluations == cost.markers * 2 * cost.steps
+    assert cost.gpu_hours == pytest.approx(cost.evaluations / 1e6 / 3600)
+
+
+def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, tmp_path, capsys):
+    path = tiny(replicas=2)
+    bench = tmp_path / "bench" / "h100.json"
+    bench.parent.mkdir()
+    bench.write_text(json.dumps({"results": [
+        {"markers": 1000, "reach": 2, "marker_evaluations_per_s": 1e7, "device_name": "NVIDIA H100"},
+        {"markers": 100000, "reach": 2, "marker_evaluations_per_s": 1e9, "device_name": "NVIDIA H100"},
+        {"markers": 1000, "reach": 1, "marker_evaluations_per_s": 5e6, "device_name": "NVIDIA H100"}]}))
+    rate = find_rate(directory=bench.parent)
+    assert rate.source.startswith(f"measured: {bench} (NVIDIA H100; 2 sizes")
+    assert rate.at(10000) == pytest.approx(1e8) and rate.at(10) == pytest.approx(1e7)
+    assert find_rate(directory=tmp_path / "none").at(5) == DEFAULT_RATE
+
+    assert main(["estimate", str(path), "--benchmark", str(bench)]) == 0
+    out = capsys.readouterr().out
+    runs = expand(load_campaign(path))
+    markers = 1134
+    hours = markers * 2 * steps(runs[0].config) / rate.at(markers) / 3600
+    row = out.splitlines()[2].split()
+    assert row[:4] == [runs[0].id, "0", str(markers), str(steps(runs[0].config))]
+    assert float(row[5]) == pytest.approx(hours, rel=1e-2)
+    total = out.splitlines()[-2].split()
+    assert total[0] == "total" and float(total[-1]) == pytest.approx(2 * hours, rel=1e-2)
+    assert out.splitlines()[-1] == f"rate: {rate.source}"
+    assert main(["estimate", str(path)]) == 0
+    assert "rate: ASSUMED 2e+08 marker-evaluations/s" in capsys.readouterr().out
+
+
+def test_progress_redraws_a_bar_on_a_terminal_and_prints_throttled_lines_elsewhere():
+    tty = io.StringIO()
+    p = Progress(4, already=1, stream=tty, tty=True)
+    p.update(2, 0, 1)
+    p.update(2, 1, 0)
+    p.finish()
+    frames = tty.getvalue().split("\r")[1:]
+    assert frames[0].startswith("[############............] 2/4 done, 0 failed, 1 running")
+    assert frames[-1].startswith("[##################......] 2/4 done, 1 failed, 0 running")
+    assert frames[-1].endswith("\n")
+
+    log = io.StringIO()
+    p = Progress(4, stream=log, tty=False, interval=3600)
+    p.update(1, 0, 1)
+    p.update(2, 0, 1)  # within the interval: not printed
+    p.update(4, 0, 0)
+    p.finish()          # the end is always printed
+    lines = log.getvalue().splitlines()
+    assert len(lines) == 2 and "\r" not in log.getvalue()
+    assert lines[0].startswith("1/4 done, 0 failed, 1 running") and "ETA" in lines[0]
+    assert lines[1].startswith("4/4 done, 0 failed, 0 running") and lines[1].endswith("ETA 0:00:00")
