@@ -102,7 +102,6 @@ class Point:
     locate maps a dotted key to where it was written (for errors found while resolving runs).
     """
 
-    index: int
     parameters: dict[str, Any]
     base: BaseSpec
     placement: PlacementSpec | None
@@ -120,7 +119,6 @@ class Campaign:
     description: str
     replicas: int
     seed: int
-    sweep_mode: str
     parameters: tuple[str, ...]
     points: tuple[Point, ...]
     analysis: dict[str, Any]
@@ -147,14 +145,21 @@ def load_campaign(path: str | Path, scale: str | None = None) -> Campaign:
     for section, value in doc.items():
         if section not in SECTIONS:
             raise CampaignError(file, section, f"unknown table; expected one of {', '.join(SECTIONS)}", value)
-    scales = Table(doc.pop("scale", {}), "scale", file)
-    names = tuple(scales.data)
+    scales = Table(doc.pop("scale", {}), "scale", file).data
+    if scale is not None and scale not in scales:
+        defined = ", ".join(scales) if scales else "none"
+        raise CampaignError(file, f"scale.{scale}", f"no such scale table (--scale {scale}); the file defines: {defined}")
+    for other in scales:  # every scale of a valid file is valid, not only the one asked for
+        if other != scale:
+            _validated(copy.deepcopy(doc), file, raw_text, other, scales)
+    return _validated(doc, file, raw_text, scale, scales)
+
+
+def _validated(doc: dict, file: str, raw_text: str, scale: str | None, scales: dict) -> Campaign:
+    """The Campaign of the parsed file ``doc`` with ``[scale.<scale>]`` merged in."""
     overridden: set[str] = set()
     if scale is not None:
-        if scale not in scales.data:
-            defined = ", ".join(names) if names else "none"
-            raise CampaignError(file, f"scale.{scale}", f"no such scale table (--scale {scale}); the file defines: {defined}")
-        overrides = Table(scales.data[scale], f"scale.{scale}", file)
+        overrides = Table(scales[scale], f"scale.{scale}", file)
         for section in overrides.data:
             if section not in SCALABLE:
                 overrides.fail(section, f"a scale overrides only {', '.join(SCALABLE)}", overrides.data[section])
@@ -182,8 +187,8 @@ def load_campaign(path: str | Path, scale: str | None = None) -> Campaign:
     points = tuple(_points(file, base_raw, placement_raw, mode, sweep, locate))
     analysis = _parse_analysis(top.take("analysis", default={}), file, locate, tuple(sweep))
     return Campaign(file=file, text=raw_text, scale=scale, name=name, description=description,
-                    replicas=replicas, seed=seed, sweep_mode=mode, parameters=tuple(sweep),
-                    points=points, analysis=analysis, scales=names)
+                    replicas=replicas, seed=seed, parameters=tuple(sweep), points=points,
+                    analysis=analysis, scales=tuple(scales))
 
 
 def _merge(doc: dict, overrides: dict, prefix: str, overridden: set[str]) -> None:
@@ -236,7 +241,7 @@ def _points(file, base_raw, placement_raw, mode, sweep, locate):
         combos = list(itertools.product(*(range(len(sweep[k])) for k in keys)))
     else:
         combos = [(i,) * len(keys) for i in range(len(sweep[keys[0]]))]
-    for index, combo in enumerate(combos):
+    for combo in combos:
         doc = {"base": copy.deepcopy(base_raw), "placement": copy.deepcopy(placement_raw)}
         parameters = {}
         for key, i in zip(keys, combo):
@@ -259,7 +264,7 @@ def _points(file, base_raw, placement_raw, mode, sweep, locate):
         if placement is not None and placement.lateral_position is not None and base.domain == "duct":
             raise CampaignError(file, point_locate("placement.lateral_position"),
                                 "a lateral position is r/R (pipe) or y/w (channel); a duct has none")
-        yield Point(index=index, parameters=parameters, base=base, placement=placement, locate=point_locate)
+        yield Point(parameters=parameters, base=base, placement=placement, locate=point_locate)
 
 
 def _set_dotted(doc: dict, key: str, value: Any, file: str, where: str) -> None:
@@ -290,13 +295,10 @@ def _parse_base(raw: Any, file: str, locate) -> BaseSpec:
     if t.has(other):
         t.fail(other, f"a {domain} domain has a {size_key}, not a {other}", t.data[other])
     size = t.take(size_key, positive)
-    resolution = _alternative(t, ("spacing", "markers_across", "markers_per_body_radius"), positive)
-    if resolution[0] == "markers_across":
-        n = resolution[1]
-        if not isinstance(n, int) or n < 1:
-            t.fail("markers_across", "must be a whole number >= 1", n)
-        if domain == "pipe" and n % 2:
-            t.fail("markers_across", "must be even for a pipe (markers across the diameter; R is a whole number of spacings)", n)
+    key = t.one_of("spacing", "markers_across", "markers_per_body_radius")
+    resolution = (key, t.take(key, whole(1) if key == "markers_across" else positive))
+    if key == "markers_across" and domain == "pipe" and resolution[1] % 2:
+        t.fail(key, "must be even for a pipe (markers across the diameter; R is a whole number of spacings)", resolution[1])
     length = _alternative(t, ("length", "length_in_body_radii"), positive, required=False)
     depth = None
     if domain == "channel":
@@ -305,19 +307,16 @@ def _parse_base(raw: Any, file: str, locate) -> BaseSpec:
         if domain != "channel" and t.has(key):
             t.fail(key, "applies to a channel domain only", t.data[key])
     walls = (t.take("bottom_wall_velocity", number, 0.0), t.take("top_wall_velocity", number, 0.0))
-    flow = _alternative(t, ("reynolds", "body_force"), None, required=False)
-    if flow is not None:
-        key, value = flow
-        if key == "reynolds" and not (is_number(value) and value > 0):
-            t.fail(key, "must be a number > 0", value)
-        if key == "reynolds" and any(walls):
-            t.fail(key, "sets the body force of a flow between walls at rest; give body_force with sliding walls", value)
-        if key == "body_force":
-            if is_number(value):
-                value = [value, 0.0, 0.0]
-            if vector(3)(value):
-                t.fail(key, "must be a number (the x-component) or a list of 3 numbers [m/s^2]", value)
-            flow = (key, tuple(float(v) for v in value))
+    flow = None
+    key = t.one_of("reynolds", "body_force", required=False)
+    if key == "reynolds":
+        flow = (key, t.take(key, positive))
+        if any(walls):
+            t.fail(key, "sets the body force of a flow between walls at rest; give body_force with sliding walls", flow[1])
+    elif key == "body_force":
+        value = t.take(key, lambda v: None if is_number(v) or not vector(3)(v) else
+                        "must be a number (the x-component) or a list of 3 numbers [m/s^2]")
+        flow = (key, tuple(float(v) for v in ([value, 0.0, 0.0] if is_number(value) else value)))
     options = {k: t.take(k, check) for k, check in BASE_OPTIONS.items() if t.has(k)}
 
     fluid = _passthrough(t.table("fluid"), FluidConfig)
