@@ -74,9 +74,10 @@ def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_fac
         previous = store.prepare(campaign.text, manifest(campaign, runs),
                                  {run.id: run.config.to_json(indent=2, sort_keys=True) for run in runs})
         if previous is not None:
-            kept = len({r["id"] for r in previous["runs"]} - {r.id for r in runs})
-            say(f"note: {store.manifest_path} now lists this expansion (scale {campaign.scale}); "
-                f"{kept} runs of the previous one stay in the store, unlisted")
+            unlisted = len({r["id"] for r in previous["runs"]} - {r.id for r in runs})
+            say(f"note: {store.manifest_path} now lists this expansion ({len(runs)} runs, scale "
+                f"{campaign.scale or 'none'}, was {previous.get('scale') or 'none'})"
+                + (f"; {unlisted} runs of the previous one stay in runs/, unlisted" if unlisted else ""))
         todo, done, redone = [], 0, Counter()
         for run in runs:
             store.remove_temporaries(run.id)

@@ -201,3 +201,18 @@ def test_a_second_manager_refuses_while_the_first_drives_the_campaign(tiny, tmp_
     finally:
         first.kill()
         first.wait()
+
+
+def test_another_scale_rewrites_the_manifest_and_reuses_finished_runs(tiny, tmp_path):
+    path = tiny(replicas=4, extra="\n[scale.ci]\ncampaign.replicas = 1\n")
+    notes = []
+    campaign = load_campaign(path, "ci")
+    store = Store.for_campaign(tmp_path, "tiny")
+    factory = lambda: LocalExecutor(device="cpu")  # noqa: E731
+    assert run_campaign(campaign, expand(campaign), store, factory, say=notes.append).computed == 1
+    assert store.manifest()["scale"] == "ci" and len(store.manifest()["runs"]) == 1
+    campaign = load_campaign(path)
+    outcome = run_campaign(campaign, expand(campaign), store, factory, say=notes.append)
+    assert (outcome.done, outcome.computed) == (4, 3)  # replica 0 is the same run at both scales
+    assert store.manifest()["scale"] is None and len(store.manifest()["runs"]) == 4
+    assert any("now lists this expansion (4 runs, scale none, was ci)" in n for n in notes)
