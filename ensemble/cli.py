@@ -167,9 +167,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if getattr(args, "retries", 0) < 0:
-        print("pinch: error: --retries must be >= 0", file=sys.stderr)
-        return 2
+    for option in ("retries", "workers"):
+        if (getattr(args, option, None) or 0) < 0:
+            print(f"pinch: error: --{option} must be >= 0", file=sys.stderr)
+            return 2
     try:
         return args.handler(args)
     except Exception as exc:

@@ -17,6 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from solver.config import BODY_MOTIONS as MOTIONS
+from solver.shapes import SHAPES
+
 from .tables import (
     MISSING, CampaignError, Table, choice, fraction, is_number, list_of, non_negative, number, positive, text, vector, whole,
 )
@@ -24,8 +27,6 @@ from .tables import (
 SECTIONS = ("campaign", "base", "sweep", "placement", "scale", "analysis")
 SCALABLE = ("campaign", "base", "sweep", "placement", "analysis")
 DOMAINS = ("pipe", "channel", "duct")
-SHAPES = ("sphere", "ellipsoid", "cylinder")
-MOTIONS = ("free", "no_rotation", "fixed")
 FIGURES = ("trajectories", "distributions", "stable_position", "velocity_profile")
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
