@@ -329,6 +329,8 @@ def _parse_base(raw: Any, file: str, locate) -> BaseSpec:
     health = _passthrough(t.table("health"), HealthConfig)
     body_table = t.table("body")
     body = None if body_table is None else _parse_body(body_table)
+    if body is not None and body.shape == "cylinder" and domain != "channel":
+        body_table.fail("shape", "a cylinder spans the periodic depth of a channel domain only", "cylinder")
     if resolution[0] == "markers_per_body_radius" and body is None:
         t.fail("markers_per_body_radius", "needs a [base.body] (whose smallest semi-axis is the body radius)", resolution[1])
     for key, value in (length or (None, None), depth or (None, None)):

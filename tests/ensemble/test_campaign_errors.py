@@ -70,6 +70,8 @@ CASES = [
      "placed only"),
     ("lateral-too-close-to-wall", GOOD + BODY + "lateral_position = 0.95\n", None, "placement.lateral_position",
      "needs r/R <= "),
+    ("cylinder-in-a-pipe", GOOD + edit('shape = "sphere"', 'shape = "cylinder"', BODY), None, "base.body.shape",
+     "a cylinder spans the periodic depth of a channel domain only"),
     ("body-without-placement", GOOD + BODY.split("[placement]")[0], None, "placement", "is required when base.body is given"),
     ("per-body-radius-without-body", edit("markers_across = 16", "markers_per_body_radius = 4"), None,
      "base.markers_per_body_radius", "needs a [base.body]"),
