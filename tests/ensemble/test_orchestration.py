@@ -216,3 +216,17 @@ def test_another_scale_rewrites_the_manifest_and_reuses_finished_runs(tiny, tmp_
     assert (outcome.done, outcome.computed) == (4, 3)  # replica 0 is the same run at both scales
     assert store.manifest()["scale"] is None and len(store.manifest()["runs"]) == 4
     assert any("now lists this expansion (4 runs, scale none, was ci)" in n for n in notes)
+
+
+def test_runs_go_to_a_cluster_someone_else_started(tiny, tmp_path):
+    from distributed import LocalCluster
+
+    from ensemble.cli import main
+
+    path = tiny(replicas=2)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert main(["run", str(path), "--root", str(tmp_path), "--scheduler", cluster.scheduler_address]) == 0
+    store = Store.for_campaign(tmp_path, "tiny")
+    for r in expand(load_campaign(path)):
+        s = store.status(r.id)
+        assert (s.state, s.device) == ("done", "cpu")  # no $PINCH_DEVICE there: the worker's first GPU, else its CPU
