@@ -1,0 +1,228 @@
+"""Simulated equilibria and distributions set against reference data, each comparison naming its source.
+
+Matching: a reference row applies to a set of runs when every condition it states holds for them:
+a value (``reynolds_number``, ``size_ratio``, ``distance_ratio``, ``aspect_ratio``, ``concentration``)
+within ``MATCH_TOLERANCE`` (relative) of the runs' mean, a range (``*_min``, ``*_max``) holding it.
+A condition the runs cannot supply (d/a of runs with several bodies, say) fails the match, and
+the unmatched rows are reported with the reason.
+
+- Equilibrium: the nearest simulated annulus against the reference value: difference (simulated
+  minus reference) with the band shifted likewise, and whether the reference lies in the band.
+- Distribution: total variation distance TV = 1/2 sum_i |p_i - q_i| between the bin probabilities
+  p_i (simulation) and q_i (reference interpolated at the bin centres), both weighted by the bins'
+  cross-section fractions and renormalised over the bins the reference covers; 0 for equal
+  shapes, 1 for disjoint ones. Its band comes from the cluster bootstrap over runs. TV has a
+  positive bias from sampling noise (a finite sample never matches exactly), so a band that
+  excludes 0 is expected; compare distances, not zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import xarray as xr
+
+from . import bootstrap, dimensionless
+from .distributions import area_density
+from .equilibrium import Equilibrium
+from .reference import Reference, lift_zero_crossing
+
+MATCH_TOLERANCE = 0.1
+LATERAL_COLUMN = {"pipe": "r_over_R", "channel": "y_over_w", "duct": "y_over_w"}
+
+
+def run_conditions(ds: xr.Dataset) -> dict[str, float]:
+    """The runs' mean Re, a/R, d/a (one body per run: periodic length over a), aspect ratio and volume fraction (pipe)."""
+    conditions = dict.fromkeys(("reynolds_number", "size_ratio", "distance_ratio", "aspect_ratio", "concentration"),
+                               float("nan"))
+    if "reynolds_number" in ds.variables or "reynolds_number" in ds.attrs:
+        conditions["reynolds_number"] = float(dimensionless.physical(ds, "reynolds_number").mean())
+    if "body_radii" not in ds.variables or not np.isfinite(ds["body_radii"].values).any():
+        return conditions
+    radii = ds["body_radii"]
+    a = dimensionless.body_size(ds)
+    conditions["size_ratio"] = float(dimensionless.size_ratio(ds).mean())
+    conditions["aspect_ratio"] = float((radii.max("component") / radii.min("component")).mean())
+    counts = ds["body_count"] if "body_count" in ds.variables else a.notnull().sum("body")
+    if "length" in ds.variables and bool((counts == 1).all()):
+        conditions["distance_ratio"] = float((ds["length"] / a.max("body")).mean())
+    if dimensionless.domain_kind(ds) == "pipe" and "length" in ds.variables and "body_shape" in ds.variables:
+        solid = (4 / 3 * np.pi * radii.prod("component")).where(ds["body_shape"] != "cylinder").sum("body")
+        section = np.pi * ds["radius"] ** 2 * ds["length"]
+        conditions["concentration"] = float((solid / section).mean())
+    return conditions
+
+
+def matches(row, conditions: dict[str, float], *, tolerance: float = MATCH_TOLERANCE) -> tuple[bool, str]:
+    """Whether a reference row's stated conditions hold for runs with ``conditions``, and if not, why."""
+    for name in ("reynolds_number", "size_ratio", "distance_ratio", "aspect_ratio", "concentration"):
+        wanted = row.get(name, np.nan)
+        low, high = row.get(f"{name}_min", np.nan), row.get(f"{name}_max", np.nan)
+        have = conditions.get(name, np.nan)
+        stated = np.isfinite(wanted) or np.isfinite(low) or np.isfinite(high)
+        if not stated:
+            continue
+        if not np.isfinite(have):
+            return False, f"the runs have no {name}"
+        if np.isfinite(wanted) and abs(have - wanted) > tolerance * abs(wanted):
+            return False, f"{name} {have:.4g} is not within {tolerance:.0%} of {wanted:g}"
+        if np.isfinite(low) and have < low or np.isfinite(high) and have > high:
+            return False, f"{name} {have:.4g} is outside [{low:g}, {high:g}]"
+    return True, ""
+
+
+@dataclass(frozen=True)
+class EquilibriumComparison:
+    """A simulated stable position set against one reference value."""
+
+    reference: str
+    label: str
+    source: str
+    figure_or_table: str
+    reference_value: float
+    annulus: int
+    simulated: float
+    low: float
+    high: float
+    difference: float
+    difference_low: float
+    difference_high: float
+    inside: bool
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class DistributionComparison:
+    """A simulated distribution at one section set against a reference curve (total variation distance)."""
+
+    reference: str
+    label: str
+    source: str
+    figure_or_table: str
+    section_label: str
+    normalisation: str
+    distance: float
+    low: float
+    high: float
+    bins_used: int
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _rows(reference: Reference) -> list[dict]:
+    return reference.table.to_dict("records")
+
+
+def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditions: dict[str, float], domain_kind: str
+                        ) -> tuple[list[EquilibriumComparison], list[dict]]:
+    """Comparisons with the rows of an equilibrium (or lift-profile: its zero crossing) data set, and the unmatched rows."""
+    column = LATERAL_COLUMN.get(domain_kind)
+    if reference.kind not in ("equilibrium", "lift_profile"):
+        raise ValueError(f"{reference.path}: compare_equilibrium needs an equilibrium or lift_profile data set")
+    if reference.lateral != column:
+        return [], [{"reference": reference.name, "label": "", "reason": f"it gives {reference.lateral}, the runs {column}"}]
+    rows = _rows(reference)
+    if reference.kind == "lift_profile":
+        rows = [rows[0] | {column: lift_zero_crossing(reference), "label": f"{rows[0]['label']}, zero crossing"}]
+    compared, unmatched = [], []
+    for row in rows:
+        ok, reason = matches(row, conditions)
+        if not ok or not equilibrium.annuli:
+            unmatched.append({"reference": reference.name, "label": row["label"], "reason": reason or "no annulus found"})
+            continue
+        value = float(row[column])
+        nearest = int(np.argmin([abs(a.position - value) for a in equilibrium.annuli]))
+        annulus = equilibrium.annuli[nearest]
+        compared.append(EquilibriumComparison(
+            reference=reference.name, label=row["label"], source=row["source"], figure_or_table=row["figure_or_table"],
+            reference_value=value, annulus=nearest, simulated=annulus.position, low=annulus.position_low,
+            high=annulus.position_high, difference=annulus.position - value,
+            difference_low=annulus.position_low - value, difference_high=annulus.position_high - value,
+            inside=bool(annulus.position_low <= value <= annulus.position_high)))
+    return compared, unmatched
+
+
+def _total_variation(p_weights: np.ndarray, q_weights: np.ndarray) -> np.ndarray:
+    """1/2 sum |p - q| of weights renormalised along the last axis."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = p_weights / p_weights.sum(axis=-1, keepdims=True)
+        q = q_weights / q_weights.sum(axis=-1, keepdims=True)
+    return 0.5 * np.abs(p - q).sum(axis=-1)
+
+
+def compare_distribution(distribution: xr.Dataset, reference: Reference, domain_kind: str, *, seed=0
+                         ) -> tuple[list[DistributionComparison], list[dict]]:
+    """TV distance, with a cluster-bootstrap band, between each reference curve and the distribution at its section."""
+    column = LATERAL_COLUMN.get(domain_kind)
+    if reference.kind != "distribution":
+        raise ValueError(f"{reference.path}: compare_distribution needs a distribution data set")
+    if reference.lateral != column:
+        return [], [{"reference": reference.name, "label": "", "reason": f"it gives {reference.lateral}, the runs {column}"}]
+    section_column = "L" if "L" in reference.table.columns else "t_star"
+    kinds = distribution["section_kind"].values
+    values = np.where(kinds == "L", distribution["section_value"].values, distribution["section_t_star"].values)
+    wanted_kind = "L" if section_column == "L" else "time"
+    centres, measure = distribution["bin_centre"].values, distribution["bin_measure"].values
+    counts = distribution["run_counts"].transpose("run", "section", "bin").values
+    initial = distribution["initial_run_counts"].transpose("run", "bin").values
+    confidence, method = distribution.attrs["confidence"], distribution.attrs["method"]
+    compared, unmatched = [], []
+    for (label, at, normalisation), curve in reference.table.groupby(["label", section_column, "normalisation"]):
+        hits = np.flatnonzero((kinds == wanted_kind) & np.isclose(values, at, rtol=1e-2, atol=1e-3))
+        if not len(hits):
+            unmatched.append({"reference": reference.name, "label": label,
+                              "reason": f"no section at {section_column} = {at:g} in the campaign"})
+            continue
+        s = int(hits[0])
+        curve = curve.sort_values(column)
+        target = np.interp(centres, curve[column], curve["density"], left=np.nan, right=np.nan)
+        relative = normalisation == "relative_to_initial"
+        used = np.isfinite(target) & np.isfinite(distribution["relative" if relative else "density"].values[s])
+        if used.sum() < 2:
+            unmatched.append({"reference": reference.name, "label": label, "reason": "fewer than 2 bins in common"})
+            continue
+        q = np.clip(target[used], 0, None) * measure[used]
+        n_runs = counts.shape[0]
+
+        def statistic(indices, s=s, used=used, q=q, relative=relative):
+            weights = bootstrap.run_multiplicities(indices, n_runs)
+            density = area_density(np.tensordot(weights, counts[:, s, :], axes=([-1], [0])), measure)
+            if relative:
+                start = area_density(np.tensordot(weights, initial, axes=([-1], [0])), measure)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    density = density / start
+            return _total_variation(density[..., used] * measure[used], q)[None, ...]
+
+        band = bootstrap.cluster_bootstrap(statistic, n_runs, confidence=confidence, method=method,
+                                           resamples=distribution.attrs["resamples"], seed=seed)
+        first = curve.iloc[0]
+        compared.append(DistributionComparison(
+            reference=reference.name, label=label, source=first["source"], figure_or_table=first["figure_or_table"],
+            section_label=str(distribution["section_label"].values[s]), normalisation=normalisation,
+            distance=float(band.estimate[0]), low=float(band.low[0]), high=float(band.high[0]), bins_used=int(used.sum())))
+    return compared, unmatched
+
+
+def compare_inner_annulus(groups: list[tuple[object, Equilibrium, dict]], reference: Reference) -> list[dict]:
+    """For each group of runs (value, equilibrium, conditions) and each onset row of matching a/R: is an inner annulus
+    expected (Re above the onset) and was one found (two or more annuli)?"""
+    if reference.kind != "inner_annulus_onset":
+        raise ValueError(f"{reference.path}: compare_inner_annulus needs an inner_annulus_onset data set")
+    checks = []
+    for value, equilibrium, conditions in groups:
+        for row in _rows(reference):
+            size_only = {k: row.get(k, np.nan) for k in ("size_ratio", "size_ratio_min", "size_ratio_max")}
+            ok, reason = matches(size_only, conditions)
+            reynolds = conditions.get("reynolds_number", np.nan)
+            expected = bool(reynolds > row["reynolds_number"]) if np.isfinite(reynolds) else None
+            found = len(equilibrium.annuli) >= 2
+            checks.append({"reference": reference.name, "label": row["label"], "source": row["source"],
+                           "figure_or_table": row["figure_or_table"], "group": value, "reynolds_number": reynolds,
+                           "onset_reynolds_number": float(row["reynolds_number"]), "applies": ok, "reason": reason,
+                           "inner_annulus_expected": expected, "inner_annulus_found": found,
+                           "agrees": (expected == found) if ok and expected is not None else None})
+    return checks
