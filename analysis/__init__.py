@@ -6,8 +6,9 @@ Reads datasets only (docs/data-format.md); never imports ``solver``.
 from .collect import collect, read_manifest, write_collection
 from .compare import compare_distribution, compare_equilibrium, compare_inner_annulus, run_conditions
 from .distributions import band_width_curve, distribution_from_positions, radial_distribution
+from .annuli import find_annuli
 from .equilibrium import (Annulus, Equilibrium, equilibrium, equilibrium_by_parameter, equilibrium_from_positions,
-                          find_annuli, late_time_positions)
+                          late_time_positions)
 from .reference import Reference, load_reference, load_references, shipped_references
 from .settings import AnalysisSettings, settings_from_table
 

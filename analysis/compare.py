@@ -26,7 +26,7 @@ import xarray as xr
 from . import bootstrap, dimensionless
 from .distributions import area_density
 from .equilibrium import Equilibrium
-from .reference import Reference, lift_zero_crossing
+from .reference import CONDITION_NAMES, Reference, lift_zero_crossing
 
 MATCH_TOLERANCE = 0.1
 LATERAL_COLUMN = {"pipe": "r_over_R", "channel": "y_over_w", "duct": "y_over_w"}
@@ -34,8 +34,7 @@ LATERAL_COLUMN = {"pipe": "r_over_R", "channel": "y_over_w", "duct": "y_over_w"}
 
 def run_conditions(ds: xr.Dataset) -> dict[str, float]:
     """The runs' mean Re, a/R, d/a (one body per run: periodic length over a), aspect ratio and volume fraction (pipe)."""
-    conditions = dict.fromkeys(("reynolds_number", "size_ratio", "distance_ratio", "aspect_ratio", "concentration"),
-                               float("nan"))
+    conditions = dict.fromkeys(CONDITION_NAMES, float("nan"))
     if "reynolds_number" in ds.variables or "reynolds_number" in ds.attrs:
         conditions["reynolds_number"] = float(dimensionless.physical(ds, "reynolds_number").mean())
     if "body_radii" not in ds.variables or not np.isfinite(ds["body_radii"].values).any():
@@ -56,7 +55,7 @@ def run_conditions(ds: xr.Dataset) -> dict[str, float]:
 
 def matches(row, conditions: dict[str, float], *, tolerance: float = MATCH_TOLERANCE) -> tuple[bool, str]:
     """Whether a reference row's stated conditions hold for runs with ``conditions``, and if not, why."""
-    for name in ("reynolds_number", "size_ratio", "distance_ratio", "aspect_ratio", "concentration"):
+    for name in CONDITION_NAMES:
         wanted = row.get(name, np.nan)
         low, high = row.get(f"{name}_min", np.nan), row.get(f"{name}_max", np.nan)
         have = conditions.get(name, np.nan)

@@ -1,15 +1,13 @@
-"""Stable lateral positions: late-time positions of bodies, the annuli they gather on, cluster-bootstrap intervals.
+"""Stable lateral positions: late-time positions of bodies and the annuli they settle on, with cluster-bootstrap intervals.
 
-A body's late-time position is the mean of its r/R (or y/w) over the last ``window`` fraction of its
-run. Annuli are the modes of a kernel density estimate of the pooled late-time positions
-(Gaussian kernel reflected at 0 and 1; bandwidth by Silverman's rule with the robust spread
-min(std, IQR/1.34), floored at ``MIN_BANDWIDTH``). Neighbouring modes merge unless the density
-dips between them below ``valley_ratio`` times the lower peak, and a mode holding fewer than
-``min_fraction`` of the bodies (or fewer than ``min_bodies``) merges into its neighbour. Each body
-belongs to the annulus whose basin (between the density minima) holds it. Per annulus: the mean
-position of its bodies and the fraction of bodies on it, with bands from the cluster bootstrap
-over runs (the basins are kept fixed while resampling). In a channel the two symmetric positions
-(y/w and 1 - y/w) come out as two "annuli".
+A body's late-time position is the mean of its r/R (or y/w) over the last ``window`` fraction of
+its run's sampled time span. The annuli are found in the pooled late-time positions by
+``annuli.find_annuli`` (Gaussian mixture over a uniform background, number of annuli by BIC).
+Per annulus: its position (the responsibility-weighted mean of the bodies, i.e. the mixture mean)
+and the fraction of all bodies on it (the summed responsibilities over the body count), with
+bands from the cluster bootstrap over runs, the responsibilities kept fixed while resampling.
+The bodies on no annulus (the background) make up the rest. In a channel the two symmetric
+positions y/w and 1 - y/w come out as two "annuli".
 """
 
 from __future__ import annotations
@@ -20,14 +18,12 @@ import numpy as np
 import xarray as xr
 
 from . import bootstrap, dimensionless
-
-MIN_BANDWIDTH = 0.01
-"""Smallest kernel bandwidth in r/R (or y/w): annuli closer than a few times this are not told apart."""
-
+from .annuli import find_annuli
 
 @dataclass(frozen=True)
 class Annulus:
-    """One stable position: mean late-time position of its bodies and their fraction, with bands."""
+    """One stable position and the fraction of all bodies on it, with bands; its spread (std) and the bodies
+    and runs that most likely belong to it."""
 
     position: float
     position_low: float
@@ -35,17 +31,17 @@ class Annulus:
     fraction: float
     fraction_low: float
     fraction_high: float
+    spread: float
     bodies: int
     runs: int
-    lower: float
-    upper: float
 
 
 @dataclass(frozen=True)
 class Equilibrium:
-    """The annuli of a set of runs (innermost first) and how the estimate was made."""
+    """The annuli of a set of runs (innermost first), the fraction of bodies between them, how it was estimated."""
 
     annuli: tuple[Annulus, ...]
+    between: float
     bodies: int
     runs: int
     window: float
@@ -92,98 +88,39 @@ def late_time_drift(ds: xr.Dataset, window: float = 0.25) -> xr.DataArray:
     return xr.DataArray(drift[..., 0], dims=("run", "body"), coords={"run": ds["run"]})
 
 
-def _kde(grid: np.ndarray, positions: np.ndarray, bandwidth: float) -> np.ndarray:
-    """Gaussian kernel density on [0, 1], reflected at both ends (unnormalised)."""
-    images = np.concatenate([positions, -positions, 2 - positions])
-    return np.exp(-0.5 * ((grid[:, None] - images[None, :]) / bandwidth) ** 2).sum(axis=1)
-
-
-def default_bandwidth(positions: np.ndarray) -> float:
-    """Silverman's rule 0.9 min(std, IQR/1.34) n^(-1/5), at least ``MIN_BANDWIDTH``."""
-    positions = np.asarray(positions, float)
-    q75, q25 = np.percentile(positions, [75, 25])
-    spread = min(np.std(positions), (q75 - q25) / 1.34) or np.std(positions)
-    return max(0.9 * spread * len(positions) ** -0.2, MIN_BANDWIDTH)
-
-
-def find_annuli(positions, *, bandwidth: float | None = None, min_fraction: float = 0.05, min_bodies: int = 3,
-                valley_ratio: float = 0.5) -> np.ndarray:
-    """Basin boundaries of the annuli in pooled late-time positions: edges [0, b_1, ..., 1], one basin per annulus.
-
-    See the module docstring for the method; a single annulus gives [0, 1].
-    """
-    positions = np.asarray(positions, float)
-    positions = positions[np.isfinite(positions)]
-    if len(positions) < 2:
-        return np.array([0.0, 1.0])
-    bandwidth = bandwidth or default_bandwidth(positions)
-    grid = np.linspace(0.0, 1.0, 2001)
-    density = _kde(grid, positions, bandwidth)
-    rising = np.diff(density) > 0
-    peaks = [i for i in range(1, len(grid) - 1) if rising[i - 1] and not rising[i]]
-    peaks = peaks or [int(np.argmax(density))]
-    if density[0] > density[1]:
-        peaks = [0] + peaks
-    if density[-1] > density[-2]:
-        peaks = peaks + [len(grid) - 1]
-
-    def valley(i, j):
-        return i + int(np.argmin(density[i:j + 1]))
-
-    merged = True
-    while merged and len(peaks) > 1:
-        merged = False
-        for k in range(len(peaks) - 1):
-            i, j = peaks[k], peaks[k + 1]
-            if density[valley(i, j)] > valley_ratio * min(density[i], density[j]):
-                peaks.pop(k if density[i] < density[j] else k + 1)
-                merged = True
-                break
-
-    needed = max(min_bodies, min_fraction * len(positions))
-    while len(peaks) > 1:
-        edges = np.array([0.0] + [grid[valley(peaks[k], peaks[k + 1])] for k in range(len(peaks) - 1)] + [1.0])
-        counts = np.histogram(positions, edges)[0]
-        small = int(np.argmin(counts))
-        if counts[small] >= needed:
-            return edges
-        neighbours = [n for n in (small - 1, small + 1) if 0 <= n < len(peaks)]
-        shallower = max(neighbours, key=lambda n: density[valley(*sorted((peaks[n], peaks[small])))])
-        peaks.pop(small if density[peaks[small]] <= density[peaks[shallower]] else shallower)
-    return np.array([0.0, 1.0])
-
-
 def equilibrium_from_positions(positions, *, window: float = float("nan"), drift=None, confidence: float = 0.95,
                                method: str = "bca", resamples: int = 2000, seed=0, lateral_label: str = "r/R",
                                **detector) -> Equilibrium:
     """Annuli of late-time positions (run, body) with cluster-bootstrap bands; ``detector`` goes to ``find_annuli``."""
     positions = np.asarray(positions, float)
-    edges = find_annuli(positions.ravel(), **detector)
-    n_runs, k = positions.shape[0], len(edges) - 1
+    mixture = find_annuli(positions, **detector)
+    n_runs, k = positions.shape[0], len(mixture.means)
     finite = np.isfinite(positions)
-    which = np.clip(np.searchsorted(edges, positions, side="right") - 1, 0, k - 1)
-    member = (which[..., None] == np.arange(k)) & finite[..., None]            # (run, body, annulus)
-    counts = member.sum(axis=1).astype(float)                                    # (run, annulus)
-    sums = np.where(member, positions[..., None], 0.0).sum(axis=1)               # (run, annulus)
+    share = mixture.responsibilities(positions)                                  # (run, body, annulus)
+    mass = share.sum(axis=1)                                                     # (run, annulus)
+    moment = (share * np.where(finite, positions, 0.0)[..., None]).sum(axis=1)   # (run, annulus)
+    bodies = finite.sum(axis=1).astype(float)                                    # (run,)
 
     def statistic(indices):
         weights = bootstrap.run_multiplicities(indices, n_runs)
-        n, s = weights @ counts, weights @ sums
+        on, first, total = weights @ mass, weights @ moment, (weights @ bodies)[..., None]
         with np.errstate(invalid="ignore", divide="ignore"):
-            mean = s / n
-            fraction = n / n.sum(axis=-1, keepdims=True)
-        return np.moveaxis(np.concatenate([mean, fraction], axis=-1), -1, 0)
+            return np.moveaxis(np.concatenate([first / on, on / total], axis=-1), -1, 0)
 
-    band = bootstrap.cluster_bootstrap(statistic, n_runs, confidence=confidence, method=method,
-                                       resamples=resamples, seed=seed)
+    if k:
+        band = bootstrap.cluster_bootstrap(statistic, n_runs, confidence=confidence, method=method,
+                                           resamples=resamples, seed=seed)
+    # a body belongs to an annulus when it is more likely on it than not
+    belongs = [(share[..., j] > 0.5) for j in range(k)]
     annuli = tuple(
         Annulus(position=float(band.estimate[j]), position_low=float(band.low[j]), position_high=float(band.high[j]),
                 fraction=float(band.estimate[k + j]), fraction_low=float(band.low[k + j]),
-                fraction_high=float(band.high[k + j]), bodies=int(counts[:, j].sum()),
-                runs=int((counts[:, j] > 0).sum()), lower=float(edges[j]), upper=float(edges[j + 1]))
+                fraction_high=float(band.high[k + j]), spread=float(mixture.spreads[j]),
+                bodies=int(belongs[j].sum()), runs=int(belongs[j].any(axis=1).sum()))
         for j in range(k))
     drift = np.asarray(drift, float) if drift is not None else np.array([np.nan])
-    return Equilibrium(annuli=annuli, bodies=int(finite.sum()), runs=int(finite.any(axis=1).sum()), window=window,
+    return Equilibrium(annuli=annuli, between=float(1 - sum(a.fraction for a in annuli)), bodies=int(finite.sum()),
+                       runs=int(finite.any(axis=1).sum()), window=window,
                        median_drift=float(np.nanmedian(np.abs(drift))) if np.isfinite(drift).any() else float("nan"),
                        confidence=confidence, method=method, lateral_label=lateral_label)
 

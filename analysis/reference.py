@@ -12,8 +12,8 @@ REFERENCE_DIR = Path(__file__).parent / "reference"
 
 PROVENANCE = ("source", "figure_or_table", "digitised_how")
 LATERAL = ("r_over_R", "y_over_w")
-CONDITIONS = ("reynolds_number", "reynolds_min", "reynolds_max", "size_ratio", "size_ratio_min", "size_ratio_max",
-              "distance_ratio", "aspect_ratio", "concentration")
+CONDITION_NAMES = ("reynolds_number", "size_ratio", "distance_ratio", "aspect_ratio", "concentration")
+CONDITIONS = tuple(f"{name}{suffix}" for name in CONDITION_NAMES for suffix in ("", "_min", "_max"))
 KINDS = {
     "equilibrium": {"lateral": True, "one_of": (), "required": ()},
     "distribution": {"lateral": True, "one_of": ("L", "t_star"), "required": ("density", "normalisation")},

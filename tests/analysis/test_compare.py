@@ -1,0 +1,110 @@
+"""Comparisons: equilibrium against reference values (difference, in-band), distributions by total variation distance."""
+
+import numpy as np
+import pytest
+
+from analysis import compare_distribution, compare_equilibrium, compare_inner_annulus, equilibrium_from_positions
+from analysis.compare import matches
+from analysis.distributions import bin_measure, distribution_from_positions
+from analysis.reference import load_reference
+
+from .test_equilibrium import planted
+
+
+def settled(position, rng, runs=40, spread=0.01):
+    return equilibrium_from_positions(planted(rng, runs, [(position, 1.0)], spread=spread), resamples=500)
+
+
+def test_equilibrium_against_segre_silberberg():
+    """Runs at Re 60 settled at r/R = 0.60: the reference 0.6 lies in the band; at 0.66 it does not, difference +0.06."""
+    reference = load_reference("segre_silberberg_equilibrium")
+    conditions = {"reynolds_number": 60.0, "size_ratio": 0.1}
+    rng = np.random.default_rng(0)
+    [hit], unmatched = compare_equilibrium(settled(0.6, rng), reference, conditions, "pipe")
+    assert hit.inside and abs(hit.difference) < 0.005 and not unmatched
+    assert hit.source.startswith("Segre & Silberberg")
+    [miss], _ = compare_equilibrium(settled(0.66, rng), reference, conditions, "pipe")
+    assert not miss.inside and miss.difference == pytest.approx(0.06, abs=0.005)
+    assert miss.difference_low == pytest.approx(miss.low - 0.6)
+
+
+def test_conditions_outside_the_reference_do_not_match():
+    reference = load_reference("segre_silberberg_equilibrium")
+    compared, unmatched = compare_equilibrium(settled(0.6, np.random.default_rng(1)), reference,
+                                              {"reynolds_number": 1000.0}, "pipe")
+    assert not compared and "outside [2, 700]" in unmatched[0]["reason"]
+    assert matches({"size_ratio": 0.25}, {"size_ratio": 0.26})[0]
+    assert not matches({"size_ratio": 0.25}, {"size_ratio": 0.3})[0]
+    assert matches({"distance_ratio": 5.71}, {"distance_ratio": np.nan}) == (False, "the runs have no distance_ratio")
+
+
+def test_channel_compares_each_table2_row_with_the_nearest_position():
+    rng = np.random.default_rng(2)
+    result = equilibrium_from_positions(planted(rng, 30, [(0.276, 0.5), (0.724, 0.5)], spread=0.004),
+                                        lateral_label="y/w", resamples=500)
+    compared, unmatched = compare_equilibrium(result, load_reference("paper_table2_cylinder_equilibrium"),
+                                              {"reynolds_number": 12.75, "size_ratio": 0.125}, "channel")
+    assert [c.annulus for c in compared] == [0, 0, 0, 1] and not unmatched
+    assert compare_equilibrium(result, load_reference("segre_silberberg_equilibrium"), {}, "channel")[0] == []
+
+
+def test_lift_profile_compares_through_its_zero_crossing():
+    rng = np.random.default_rng(3)
+    [c], _ = compare_equilibrium(settled(0.675, rng), load_reference("matas_2004_fig14_lift_rc30"),
+                                 {"reynolds_number": 15.0}, "pipe")
+    assert c.reference_value == pytest.approx(0.675) and c.inside
+
+
+def distribution_reference(tmp_path, centres, density, normalisation="area_density", L=0.69):
+    rows = "\n".join(f"distribution,curve,{L},{x},{d},{normalisation},test,Fig. 0,designed"
+                     for x, d in zip(centres, density))
+    path = tmp_path / "curve.csv"
+    path.write_text("kind,label,L,r_over_R,density,normalisation,source,figure_or_table,digitised_how\n" + rows + "\n")
+    return load_reference(path)
+
+
+def designed_distribution(counts_per_bin, runs=10, bins=5):
+    """Each run holds the same bodies, at the bin centres, counts_per_bin of them in each bin."""
+    centres = (np.arange(bins) + 0.5) / bins
+    bodies = np.repeat(centres, counts_per_bin)
+    positions = np.tile(bodies, (runs, 1))
+    return distribution_from_positions(positions[None], positions, domain_kind="pipe", bins=bins, resamples=300,
+                                       section_kind=["L"], section_value=[0.69], section_label=["L = 0.69"])
+
+
+def test_total_variation_is_zero_for_equal_and_one_for_disjoint_shapes(tmp_path):
+    counts = np.array([0, 1, 3, 6, 2])
+    dist = designed_distribution(counts)
+    centres, measure = dist["bin_centre"].values, bin_measure("pipe", np.linspace(0, 1, 6))
+    same = distribution_reference(tmp_path, centres, counts / measure)
+    [c], _ = compare_distribution(dist, same, "pipe")
+    assert c.distance == pytest.approx(0.0, abs=1e-12) and c.bins_used == 5 and c.section_label == "L = 0.69"
+    disjoint = distribution_reference(tmp_path, centres, np.array([1.0, 0, 0, 0, 0]))
+    [d], _ = compare_distribution(dist, disjoint, "pipe")
+    assert d.distance == pytest.approx(1.0, abs=1e-12)
+    elsewhere = distribution_reference(tmp_path, centres, counts / measure, L=0.32)
+    assert compare_distribution(dist, elsewhere, "pipe")[1][0]["reason"].startswith("no section at L = 0.32")
+
+
+def test_total_variation_band_brackets_a_noisy_estimate(tmp_path):
+    """Runs sampled from the reference shape: a small distance, with a band that holds it."""
+    rng = np.random.default_rng(4)
+    positions = planted(rng, 40, [(0.6, 1.0)], spread=0.1)
+    dist = distribution_from_positions(positions[None], positions, domain_kind="pipe", bins=10, resamples=500,
+                                       section_kind=["L"], section_value=[0.69], section_label=["L = 0.69"])
+    centres = dist["bin_centre"].values
+    truth = np.exp(-0.5 * ((centres - 0.6) / 0.1) ** 2) / bin_measure("pipe", np.linspace(0, 1, 11))
+    [c], _ = compare_distribution(dist, distribution_reference(tmp_path, centres, truth), "pipe")
+    assert 0 < c.low <= c.distance <= c.high < 0.15
+
+
+def test_inner_annulus_check():
+    rng = np.random.default_rng(5)
+    two = equilibrium_from_positions(planted(rng, 40, [(0.45, 0.3), (0.7, 0.7)]), resamples=300)
+    one = settled(0.62, rng)
+    onset = load_reference("inner_annulus_onset")
+    checks = compare_inner_annulus([(800.0, two, {"reynolds_number": 800.0, "size_ratio": 0.11}),
+                                    (300.0, one, {"reynolds_number": 300.0, "size_ratio": 0.11})], onset)
+    applied = [(c["group"], c["label"], c["agrees"]) for c in checks if c["applies"]]
+    assert applied == [(800.0, "Matas et al. 2004 (experiment)", True), (800.0, "Pazouki & Negrut (LL SPH)", True),
+                       (300.0, "Matas et al. 2004 (experiment)", True), (300.0, "Pazouki & Negrut (LL SPH)", True)]

@@ -1,0 +1,113 @@
+"""Equilibrium finder: recovers one and two planted annuli, their positions, fractions and bands."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from analysis import equilibrium, equilibrium_by_parameter, equilibrium_from_positions, find_annuli, late_time_positions
+
+from .synthetic import mean_velocity, migrating, run_dataset, uniform_disc
+
+
+def planted(rng, runs, annuli, *, spread=0.012, background=0.0, max_bodies=16):
+    """Late-time positions (run, body): each body on annulus j (centre, probability) with N(0, spread) scatter,
+    or with probability ``background`` anywhere in [0.1, 0.9] (a body still migrating)."""
+    centres = np.array([c for c, _ in annuli])
+    weights = np.array([w for _, w in annuli])
+    positions = np.full((runs, max_bodies), np.nan)
+    for r in range(runs):
+        n = rng.integers(1, max_bodies + 1)
+        which = rng.choice(len(annuli), n, p=weights)
+        x = rng.normal(centres[which], spread)
+        stray = rng.uniform(size=n) < background
+        x[stray] = rng.uniform(0.1, 0.9, stray.sum())
+        positions[r, :n] = x
+    return positions
+
+
+def test_one_planted_annulus_is_found_with_its_position():
+    """Segre-Silberberg-like: every body near r/R = 0.62, 5% strays; one annulus within 0.005, band covering 0.62."""
+    rng = np.random.default_rng(1)
+    result = equilibrium_from_positions(planted(rng, 40, [(0.62, 1.0)], background=0.05), resamples=1000)
+    assert len(result.annuli) == 1
+    annulus = result.annuli[0]
+    assert annulus.position == pytest.approx(0.62, abs=0.005)
+    assert annulus.position_low < 0.62 < annulus.position_high or abs(annulus.position - 0.62) < 0.002
+    assert annulus.fraction == pytest.approx(0.95, abs=0.03)
+    assert annulus.bodies == pytest.approx(0.95 * result.bodies, rel=0.05)
+
+
+def test_two_planted_annuli_are_found_with_their_fractions():
+    """Matas-like inner annulus: of the 95% of bodies not straying, 30% at r/R = 0.45 and 70% at 0.68: two annuli
+    within 0.01, fractions of all bodies within 0.04 of 0.285 and 0.665, the inner band holding its truth."""
+    rng = np.random.default_rng(2)
+    result = equilibrium_from_positions(planted(rng, 60, [(0.45, 0.3), (0.68, 0.7)], background=0.05),
+                                        resamples=1000)
+    assert len(result.annuli) == 2
+    inner, outer = result.annuli
+    assert inner.position == pytest.approx(0.45, abs=0.01) and outer.position == pytest.approx(0.68, abs=0.01)
+    assert inner.fraction == pytest.approx(0.285, abs=0.04) and outer.fraction == pytest.approx(0.665, abs=0.04)
+    assert inner.fraction_low < 0.285 < inner.fraction_high
+    assert result.between == pytest.approx(0.05, abs=0.03)
+
+
+def test_a_small_inner_annulus_is_still_found_but_noise_is_not():
+    rng = np.random.default_rng(3)
+    small = planted(rng, 60, [(0.5, 0.08), (0.7, 0.92)])
+    assert len(find_annuli(small).means) == 2
+    broad = planted(rng, 60, [(0.6, 1.0)], spread=0.06)      # one wide annulus: no spurious split
+    assert len(find_annuli(broad).means) == 1
+    strays = planted(rng, 60, [(0.6, 1.0)], background=0.2)  # a uniform background makes no annulus of its own
+    assert len(find_annuli(strays).means) == 1
+    skewed = 0.6 - rng.exponential(0.03, 600)                # still arriving from inside: one annulus, not two
+    assert len(find_annuli(skewed).means) == 1
+
+
+def test_channel_finds_both_symmetric_positions():
+    """Plane Poiseuille: cylinders settle at y/w = 0.2745 or 0.7255 (Table 2); both come out, about half each."""
+    rng = np.random.default_rng(4)
+    result = equilibrium_from_positions(planted(rng, 30, [(0.2745, 0.5), (0.7255, 0.5)], spread=0.004),
+                                        lateral_label="y/w", resamples=500)
+    assert [round(a.position, 3) for a in result.annuli] == [pytest.approx(0.2745, abs=0.002),
+                                                             pytest.approx(0.7255, abs=0.002)]
+    assert result.annuli[0].fraction == pytest.approx(0.5, abs=0.1)
+
+
+def migrating_collection(rng, runs=10, equilibrium_position=0.6, reynolds=60.0):
+    times = np.linspace(0.0, 40.0, 81)
+    datasets = []
+    for i in range(runs):
+        lateral, travel = migrating(times, uniform_disc(rng, 6, 0.85), equilibrium_position, 4.0, mean_velocity())
+        datasets.append(run_dataset(times, lateral, travel, reynolds=reynolds, seed=i))
+    ds = xr.concat(datasets, dim="run", data_vars="all", coords="minimal", compat="override", join="exact")
+    return ds.assign_coords(run=np.arange(runs))
+
+
+def test_late_time_position_is_the_window_mean_and_recovers_the_equilibrium():
+    rng = np.random.default_rng(5)
+    ds = migrating_collection(rng)
+    late = late_time_positions(ds, 0.25)
+    lateral = ds["body_radial_position"].transpose("run", "body", "time")
+    np.testing.assert_allclose(late.values, lateral.isel(time=slice(60, None)).mean("time").values)
+    result = equilibrium(ds, resamples=500)
+    assert len(result.annuli) == 1
+    assert result.annuli[0].position == pytest.approx(0.6, abs=2e-3)    # exp(-30/4) of the start offsets left
+    assert result.median_drift < 1e-3
+
+
+def test_groups_by_parameter():
+    rng = np.random.default_rng(6)
+    low = migrating_collection(rng, 6, 0.6).assign_coords({"base.reynolds": ("run", [60.0] * 6)})
+    high = migrating_collection(rng, 6, 0.7).assign_coords({"base.reynolds": ("run", [300.0] * 6)})
+    ds = xr.concat([low, high], dim="run", data_vars="all", coords="minimal", compat="override", join="exact")
+    groups = equilibrium_by_parameter(ds.assign_coords(run=np.arange(12)), "base.reynolds", resamples=300)
+    assert [g[0] for g in groups] == [60.0, 300.0]
+    assert [round(g[1].annuli[0].position, 2) for g in groups] == [0.6, 0.7]
+    with pytest.raises(KeyError, match="not a run coordinate"):
+        equilibrium_by_parameter(ds, "base.nothing")
+
+
+def test_window_out_of_range_is_refused():
+    ds = migrating_collection(np.random.default_rng(7), runs=2)
+    with pytest.raises(ValueError, match="equilibrium_window"):
+        late_time_positions(ds, 0.0)
