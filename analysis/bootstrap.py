@@ -111,7 +111,8 @@ def band_width_versus_runs(band_of_runs: Callable[[np.ndarray], tuple[np.ndarray
                            run_counts=None, subsamples: int = 5, seed=0) -> tuple[np.ndarray, np.ndarray]:
     """Mean band width (high - low, averaged over the statistic's finite entries) against the run count.
 
-    For each n in ``run_counts`` (default: doubling from 2 up to all runs), ``subsamples`` random
+    For each n in ``run_counts`` (default: doubling from 4 up to all runs; a bootstrap over fewer runs
+    says little about its own width), ``subsamples`` random
     subsets of n distinct runs are drawn and ``band_of_runs(subset) -> (low, high)`` is called on
     each; the widths are averaged. Returns (run counts, mean widths). Bands narrow roughly as
     n^(-1/2): a flat tail says more runs will not help, a steep one says they will.
@@ -119,7 +120,7 @@ def band_width_versus_runs(band_of_runs: Callable[[np.ndarray], tuple[np.ndarray
     if runs < 2:
         return np.array([runs]), np.array([np.nan])
     if run_counts is None:
-        run_counts = sorted({*(2 ** k for k in range(1, int(np.log2(runs)) + 1)), runs})
+        run_counts = sorted({*(2 ** k for k in range(2, int(np.log2(runs)) + 1)), runs})
     run_counts = np.array([n for n in run_counts if 2 <= n <= runs], int)
     generator = np.random.default_rng(seed)
     widths = []

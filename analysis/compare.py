@@ -47,7 +47,7 @@ def run_conditions(ds: xr.Dataset) -> dict[str, float]:
     if "length" in ds.variables and bool((counts == 1).all()):
         conditions["distance_ratio"] = float((ds["length"] / a.max("body")).mean())
     if dimensionless.domain_kind(ds) == "pipe" and "length" in ds.variables and "body_shape" in ds.variables:
-        solid = (4 / 3 * np.pi * radii.prod("component")).where(ds["body_shape"] != "cylinder").sum("body")
+        solid = (4 / 3 * np.pi * radii.prod("component", skipna=False)).where(ds["body_shape"] != "cylinder").sum("body")
         section = np.pi * ds["radius"] ** 2 * ds["length"]
         conditions["concentration"] = float((solid / section).mean())
     return conditions
@@ -153,9 +153,14 @@ def _total_variation(p_weights: np.ndarray, q_weights: np.ndarray) -> np.ndarray
     return 0.5 * np.abs(p - q).sum(axis=-1)
 
 
-def compare_distribution(distribution: xr.Dataset, reference: Reference, domain_kind: str, *, seed=0
+def compare_distribution(distribution: xr.Dataset, reference: Reference, domain_kind: str,
+                         conditions: dict[str, float] | None = None, *, seed=0
                          ) -> tuple[list[DistributionComparison], list[dict]]:
-    """TV distance, with a cluster-bootstrap band, between each reference curve and the distribution at its section."""
+    """TV distance, with a cluster-bootstrap band, between each reference curve and the distribution at its section.
+
+    With ``conditions`` (``run_conditions`` of the runs), a curve applies only if its first row's
+    conditions hold for them.
+    """
     column = LATERAL_COLUMN.get(domain_kind)
     if reference.kind != "distribution":
         raise ValueError(f"{reference.path}: compare_distribution needs a distribution data set")
@@ -171,6 +176,10 @@ def compare_distribution(distribution: xr.Dataset, reference: Reference, domain_
     confidence, method = distribution.attrs["confidence"], distribution.attrs["method"]
     compared, unmatched = [], []
     for (label, at, normalisation), curve in reference.table.groupby(["label", section_column, "normalisation"]):
+        applies, reason = matches(curve.iloc[0].to_dict(), conditions) if conditions is not None else (True, "")
+        if not applies:
+            unmatched.append({"reference": reference.name, "label": label, "reason": reason})
+            continue
         hits = np.flatnonzero((kinds == wanted_kind) & np.isclose(values, at, rtol=1e-2, atol=1e-3))
         if not len(hits):
             unmatched.append({"reference": reference.name, "label": label,

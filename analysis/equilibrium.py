@@ -119,7 +119,8 @@ def equilibrium_from_positions(positions, *, window: float = float("nan"), drift
                 bodies=int(belongs[j].sum()), runs=int(belongs[j].any(axis=1).sum()))
         for j in range(k))
     drift = np.asarray(drift, float) if drift is not None else np.array([np.nan])
-    return Equilibrium(annuli=annuli, between=float(1 - sum(a.fraction for a in annuli)), bodies=int(finite.sum()),
+    between = 1 - sum(a.fraction for a in annuli)
+    return Equilibrium(annuli=annuli, between=float(between if between > 1e-9 else 0.0), bodies=int(finite.sum()),
                        runs=int(finite.any(axis=1).sum()), window=window,
                        median_drift=float(np.nanmedian(np.abs(drift))) if np.isfinite(drift).any() else float("nan"),
                        confidence=confidence, method=method, lateral_label=lateral_label)

@@ -126,5 +126,5 @@ def test_band_narrows_like_one_over_root_runs():
     curve = band_width_curve(dist, subsamples=6, seed=1)
     runs, width = curve["runs"].values, curve.isel(section=0).values
     slope = np.polyfit(np.log(runs), np.log(width), 1)[0]
-    assert list(runs) == [2, 4, 8, 16, 32, 64]
+    assert list(runs) == [4, 8, 16, 32, 64]
     assert slope == pytest.approx(-0.5, abs=0.2)

@@ -1,0 +1,263 @@
+"""Every number a report shows, computed once from a collection: distributions, equilibria, comparisons, profile errors.
+
+The report's figures and HTML read these results; ``metrics.json`` is their JSON form.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+import analysis
+from analysis import dimensionless, sections
+from analysis.reference import Reference
+from analysis.settings import PAPER_SECTIONS, AnalysisSettings
+
+
+@dataclass
+class Results:
+    """The analysis behind one report.
+
+    ``distributions`` holds (parameter value, distribution, band-width curve) per group of runs that
+    share the swept parameter's value (one group, "all runs", without a parameter); ``groups`` holds
+    (value, equilibrium, conditions) likewise for a swept parameter.
+    """
+
+    collection: xr.Dataset
+    settings: AnalysisSettings
+    references: list[Reference]
+    parameter: str | None
+    figures: tuple[str, ...]
+    distributions: list[tuple[object, xr.Dataset, xr.DataArray]] = field(default_factory=list)
+    overall: analysis.Equilibrium | None = None
+    groups: list[tuple[object, analysis.Equilibrium, dict]] = field(default_factory=list)
+    comparisons: dict = field(default_factory=dict)
+    velocity_errors: list[dict] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def has_bodies(collection: xr.Dataset) -> bool:
+    """Whether the campaign's runs hold bodies with a lateral position."""
+    return ("body_travel" in collection.variables and collection.sizes.get("body", 0) > 0
+            and "lateral_variable" in collection.attrs and bool(np.isfinite(collection["body_travel"].values).any()))
+
+
+def _last_common_time(collection: xr.Dataset) -> float:
+    """The latest time every run has sampled [s]."""
+    sampled = collection["kinetic_energy"].notnull() if "kinetic_energy" in collection else collection["time"].notnull()
+    return float(collection["time"].where(sampled).max("time").min())
+
+
+def choose_sections(collection: xr.Dataset, settings: AnalysisSettings) -> tuple[tuple[float, ...], tuple[float, ...], list[str]]:
+    """Sections (L) and times [s] to take distributions at, and notes on the choice.
+
+    Given ones are used as they are. Otherwise a pipe gets the paper's Fig. 6 sections that at least
+    one body reaches (plus the last common time if none past L = 0 is reached), a channel the first
+    and last common sample times.
+    """
+    if settings.sections is not None or settings.times is not None:
+        return settings.sections or (), settings.times or (), []
+    end = _last_common_time(collection)
+    if dimensionless.domain_kind(collection) != "pipe":
+        return (), (0.0, end), [f"no sections or times given: distributions at t = 0 and t = {end:.4g} s"]
+    reached = sections.lateral_at_sections(collection, PAPER_SECTIONS).notnull().any(("run", "body")).values
+    chosen = tuple(L for L, ok in zip(PAPER_SECTIONS, reached) if ok)
+    notes = [f"no sections given: the paper's Fig. 6 sections reached by at least one body, L = "
+             f"{', '.join(f'{L:g}' for L in chosen)}"]
+    if [L for L, ok in zip(PAPER_SECTIONS, reached) if not ok]:
+        notes.append("not reached by any body: L = " + ", ".join(f"{L:g}" for L, ok in zip(PAPER_SECTIONS, reached) if not ok))
+    if len(chosen) <= 1:
+        notes.append(f"no body travelled past L = 0: added the last common time t = {end:.4g} s")
+        return chosen, (end,), notes
+    return chosen, (), notes
+
+
+def choose_figures(collection: xr.Dataset, settings: AnalysisSettings, parameter: str | None) -> tuple[tuple[str, ...], list[str]]:
+    """The figures to draw: those asked for (or all) that the data allow, and notes on those left out."""
+    bodies = has_bodies(collection)
+    possible = {
+        "trajectories": bodies,
+        "distributions": bodies,
+        "stable_position": bodies and parameter is not None,
+        "velocity_profile": "velocity_profile" in collection.variables and dimensionless.domain_kind(collection) != "box",
+    }
+    why = {"trajectories": "the runs have no bodies", "distributions": "the runs have no bodies",
+           "stable_position": "no bodies or no swept parameter", "velocity_profile": "no velocity profile across walls (box domain)"}
+    wanted = settings.figures or tuple(possible)
+    notes = [f"figure {name!r} left out: {why[name]}" for name in wanted if not possible[name]]
+    return tuple(name for name in wanted if possible[name]), notes
+
+
+def choose_parameter(collection: xr.Dataset, settings: AnalysisSettings) -> tuple[str | None, list[str]]:
+    """The swept parameter of the stable-position figure: the one asked for, else the only one swept."""
+    swept = [p for p in json.loads(collection.attrs.get("parameters", "[]")) if p in collection.coords]
+    if settings.parameter is not None:
+        if settings.parameter not in collection.coords:
+            raise ValueError(f"manifest.json analysis.parameter: {settings.parameter!r} is not a parameter of the "
+                             f"campaign (its parameters: {swept})")
+        return settings.parameter, []
+    if len(swept) == 1:
+        return swept[0], []
+    return None, ([f"several swept parameters {swept} and no analysis.parameter: no stable-position figure"]
+                  if len(swept) > 1 else [])
+
+
+def velocity_errors(collection: xr.Dataset) -> list[dict]:
+    """Per run, the relative L2 difference between the measured and analytic velocity profile at the last sample."""
+    if "analytic_velocity_profile" not in collection.variables:
+        return []
+    errors = []
+    for r in range(collection.sizes["run"]):
+        run = collection.isel(run=r)
+        measured, exact = run["velocity_profile"].values, run["analytic_velocity_profile"].values
+        sampled = np.flatnonzero(np.isfinite(measured).any(axis=1))
+        if not len(sampled):
+            continue
+        last = sampled[-1]
+        ok = np.isfinite(measured[last]) & np.isfinite(exact[last])
+        norm = math.sqrt(float(np.sum(exact[last][ok] ** 2)))
+        error = math.sqrt(float(np.sum((measured[last][ok] - exact[last][ok]) ** 2))) / norm if norm > 0 else float("nan")
+        errors.append({"run_id": str(run["run_id"].values), "time": float(collection["time"].values[last]),
+                       "relative_l2_error": error})
+    return errors
+
+
+def campaign_seed(collection: xr.Dataset) -> int:
+    """The campaign's seed, which also seeds every bootstrap of its report (0 when the manifest has none)."""
+    text = str(collection.attrs.get("campaign_seed", ""))
+    return int(text) if text.lstrip("-").isdigit() else 0
+
+
+def run_groups(collection: xr.Dataset, parameter: str | None) -> list[tuple[object, np.ndarray]]:
+    """(value, run indices) of each value of the swept parameter in sorted order; ("all runs", all) without one."""
+    if parameter is None:
+        return [("all runs", np.arange(collection.sizes["run"]))]
+    values = collection[parameter].values
+    ordered = sorted(set(values.tolist()), key=lambda v: (isinstance(v, str), v))
+    return [(value, np.flatnonzero(values == value)) for value in ordered]
+
+
+def _compare(results: Results) -> dict:
+    """Comparisons with every reference data set, each keeping its source."""
+    kind = dimensionless.domain_kind(results.collection)
+    equilibrium_rows, distribution_rows, inner_rows, unmatched, shown = [], [], [], [], []
+    targets = results.groups or [("all runs", results.overall, analysis.run_conditions(results.collection))]
+    conditions = {value: c for value, _, c in targets}
+    for reference in results.references:
+        if reference.kind in ("equilibrium", "lift_profile"):
+            for value, equilibrium, group_conditions in targets:
+                compared, missed = analysis.compare_equilibrium(equilibrium, reference, group_conditions, kind)
+                equilibrium_rows += [c.to_dict() | {"group": value} for c in compared]
+                unmatched += [m | {"group": value} for m in missed]
+        elif reference.kind == "distribution":
+            for value, distribution, _ in results.distributions:
+                compared, missed = analysis.compare_distribution(distribution, reference, kind, conditions[value],
+                                                                 seed=campaign_seed(results.collection))
+                distribution_rows += [c.to_dict() | {"group": value} for c in compared]
+                unmatched += [m | {"group": value} for m in missed]
+        elif reference.kind == "inner_annulus_onset":
+            inner_rows += analysis.compare_inner_annulus(targets, reference)
+        elif reference.kind == "trajectory":
+            shown.append({"reference": reference.name, "sources": reference.sources(), "where": "trajectories figure"})
+    return {"equilibrium": equilibrium_rows, "distribution": distribution_rows, "inner_annulus": inner_rows,
+            "shown_in_figures": shown, "unmatched": unmatched}
+
+
+def analyse(collection: xr.Dataset, settings: AnalysisSettings, references: list[Reference]) -> Results:
+    """Run every analysis the settings and the data call for."""
+    parameter, notes = choose_parameter(collection, settings)
+    figures, figure_notes = choose_figures(collection, settings, parameter)
+    results = Results(collection=collection, settings=settings, references=references, parameter=parameter,
+                      figures=figures, notes=notes + figure_notes)
+    seed = campaign_seed(collection)
+    options = dict(confidence=settings.confidence, method=settings.bootstrap_method, resamples=settings.resamples,
+                   seed=seed)
+    if has_bodies(collection):
+        sections_at, times, section_notes = choose_sections(collection, settings)
+        results.notes += section_notes
+        for value, runs in run_groups(collection, parameter):
+            group = collection.isel(run=runs)
+            distribution = analysis.radial_distribution(group, sections_at=sections_at, times=times,
+                                                        bins=settings.bins, **options)
+            curve = analysis.band_width_curve(distribution, resamples=min(settings.resamples, 500), subsamples=4,
+                                              seed=seed)
+            results.distributions.append((value, distribution, curve))
+            if parameter is not None:
+                equilibrium = analysis.equilibrium(group, window=settings.equilibrium_window, **options)
+                results.groups.append((value, equilibrium, analysis.run_conditions(group)))
+        results.overall = analysis.equilibrium(collection, window=settings.equilibrium_window, **options)
+        results.comparisons = _compare(results)
+    results.velocity_errors = velocity_errors(collection)
+    return results
+
+
+def _distribution_metrics(distribution: xr.Dataset) -> list[dict]:
+    rows = []
+    for s in range(distribution.sizes["section"]):
+        section = distribution.isel(section=s)
+        rows.append({
+            "label": str(section["section_label"].values), "kind": str(section["section_kind"].values),
+            "value": float(section["section_value"]), "t_star": float(section["section_t_star"]),
+            "bodies": int(section["bodies"]), "runs": int(section["runs"]),
+            **{name: section[name].values.tolist() for name in
+               ("density", "density_low", "density_high", "relative", "relative_low", "relative_high")},
+        })
+    return rows
+
+
+def to_metrics(results: Results, provenance: dict, figure_files: dict[str, str]) -> dict:
+    """The JSON-ready metrics of a report (NaN as null)."""
+    collection = results.collection
+    metrics = {
+        "provenance": provenance,
+        "settings": results.settings.to_dict() | {"parameter_used": results.parameter},
+        "domain": {"kind": dimensionless.domain_kind(collection),
+                   "lateral": dimensionless.lateral_label(collection) if dimensionless.domain_kind(collection) != "box" else None,
+                   "reynolds_numbers": sorted(set(np.round(collection["reynolds_number"].values, 6).tolist()))
+                   if "reynolds_number" in collection.coords else [],
+                   "bodies": int(collection["body_count"].sum())},
+        "notes": results.notes,
+        "figures": figure_files,
+        "velocity_profile": results.velocity_errors,
+    }
+    if results.distributions:
+        first = results.distributions[0][1]
+        metrics["distributions"] = {
+            "parameter": results.parameter,
+            "bins": {"lower": first["bin_lower"].values.tolist(), "upper": first["bin_upper"].values.tolist(),
+                     "centre": first["bin_centre"].values.tolist()},
+            "normalisation": "bodies per unit cross-section area over all bodies, in units of the whole section "
+                             "(uniform = 1); relative: over the same runs' density at t = 0",
+            "groups": [{"value": value, "sections": _distribution_metrics(distribution)}
+                       for value, distribution, _ in results.distributions],
+        }
+        metrics["band_width"] = {
+            "groups": [{"value": value, "runs": curve["runs"].values.tolist(),
+                        "sections": [{"label": str(label), "mean_width": widths.tolist()}
+                                     for label, widths in zip(curve["section_label"].values, curve.values)]}
+                       for value, _, curve in results.distributions]}
+        metrics["equilibrium"] = {"all_runs": results.overall.to_dict(),
+                                  "parameter": results.parameter,
+                                  "groups": [{"value": value, "conditions": conditions, **eq.to_dict()}
+                                             for value, eq, conditions in results.groups]}
+        metrics["comparisons"] = results.comparisons
+    return jsonable(metrics)
+
+
+def jsonable(value):
+    """``value`` with numpy scalars as Python numbers, tuples as lists and NaN or inf as None."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

@@ -1,0 +1,108 @@
+"""build_report on synthetic campaign stores: the HTML, the PNGs and metrics.json exist and agree."""
+
+import base64
+import json
+import re
+
+import pytest
+
+from reports import build_report
+from reports.html import number
+
+from .campaigns import channel, fluid_only, pipe_sweep
+
+
+def formatted_numbers(value, found=None) -> set[str]:
+    """Every number in the metrics as the page prints it (and the numeric tokens of those strings)."""
+    found = set() if found is None else found
+    if isinstance(value, dict):
+        for v in value.values():
+            formatted_numbers(v, found)
+    elif isinstance(value, list):
+        for v in value:
+            formatted_numbers(v, found)
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        found.add(number(value))
+    return found
+
+
+NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[+-]?\d+)?")
+
+
+def numbers_on_page(page: str) -> list[str]:
+    cells = re.findall(r'<td class="num">(.*?)</td>', page, flags=re.S)
+    return [token for cell in cells for token in NUMBER.findall(re.sub(r"<[^>]+>", "", cell))]
+
+
+def check_agreement(out, report, expected_figures):
+    page = report.read_text(encoding="utf-8")
+    metrics = json.loads((out / "metrics.json").read_text(), parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
+    assert set(metrics["figures"]) == set(expected_figures)
+    for name, relative in metrics["figures"].items():
+        image = (out / relative).read_bytes()
+        assert image.startswith(b"\x89PNG") and len(image) > 10_000
+        assert base64.b64encode(image).decode() in page, f"{name} is not embedded as written"
+    shown = numbers_on_page(page)
+    assert shown, "no numeric cells on the page"
+    known = formatted_numbers(metrics)
+    assert not [n for n in shown if n not in known], "numbers on the page that metrics.json does not hold"
+    return page, metrics
+
+
+def test_pipe_sweep_report(tmp_path):
+    out = tmp_path / "report"
+    report = build_report(pipe_sweep(tmp_path), out)
+    assert report == out / "report.html"
+    page, metrics = check_agreement(out, report, ["trajectories", "distributions", "band_width", "stable_position",
+                                                  "velocity_profile"])
+    p = metrics["provenance"]
+    assert (p["runs_expected"], p["runs_collected"], p["runs_failed"]) == (17, 16, 1)
+    assert "density deviation 0.21" in next(iter(p["failed_runs"].values()))
+    assert p["gpu_hours"] == pytest.approx(17.0) and p["devices"] == {"NVIDIA H100 80GB HBM3": 16}
+    assert p["campaign_file_sha256"] and p["report_versions"]["numpy"]
+    low, high = metrics["equilibrium"]["groups"]
+    assert [round(a["position"], 2) for a in low["annuli"]] == [0.6]
+    assert [round(a["position"], 2) for a in high["annuli"]] == [0.45, 0.7]
+    segre = [c for c in metrics["comparisons"]["equilibrium"] if c["reference"] == "segre_silberberg_equilibrium"]
+    assert [c["group"] for c in segre] == [60.0] and segre[0]["inside"]
+    matas = [c for c in metrics["comparisons"]["inner_annulus"] if c["label"].startswith("Matas") and c["applies"]]
+    assert [(c["group"], c["agrees"]) for c in matas] == [(60.0, True), (800.0, True)]
+    assert [s["label"] for s in metrics["distributions"]["groups"][0]["sections"]] == \
+        ["L = 0", "L = 0.08", "L = 0.16", "L = 0.32", "L = 0.69"]
+    for text in ("Segre &amp; Silberberg 1961", "Failed runs", "GPU-hours", "Stable positions", "Not compared"):
+        assert text in page
+
+
+def test_channel_report_compares_with_table_2(tmp_path):
+    out = tmp_path / "report"
+    page, metrics = check_agreement(out, build_report(channel(tmp_path), out),
+                                    ["trajectories", "distributions", "band_width", "velocity_profile"])
+    rows = metrics["comparisons"]["equilibrium"]
+    assert {c["label"] for c in rows} == {"Inamuro et al. 2000 (LBM)", "Pan & Glowinski 2002 (DLM/FDM)",
+                                          "Pazouki & Negrut (LL SPH)"}
+    assert all(c["figure_or_table"] == "Table 2" for c in rows)
+    ll = sorted(c["simulated"] for c in rows if c["label"].startswith("Pazouki"))
+    assert ll == [pytest.approx(0.2785, abs=2e-3), pytest.approx(0.7215, abs=2e-3)]
+    assert metrics["comparisons"]["shown_in_figures"][0]["reference"] == "pan_glowinski_2002_cylinder_trajectory"
+    assert [s["kind"] for s in metrics["distributions"]["groups"][0]["sections"]] == ["time", "time"]
+
+
+def test_fluid_only_report_shows_velocity_profiles(tmp_path):
+    out = tmp_path / "report"
+    page, metrics = check_agreement(out, build_report(fluid_only(tmp_path), out), ["velocity_profile"])
+    assert "distributions" not in metrics and "Radial distributions" not in page
+    assert [round(e["relative_l2_error"], 2) for e in metrics["velocity_profile"]] == [0.01, 0.01]
+
+
+def test_user_reference_csv_is_compared_and_cited(tmp_path):
+    curve = tmp_path / "segre_L069.csv"
+    rows = "\n".join(f"distribution,digitised S&S,0.69,{x:.2f},{d},area_density,My digitisation of S&S 1962,"
+                     f"Fig. 5,WebPlotDigitizer by hand" for x, d in ((0.5, 0.0), (0.55, 1.0), (0.6, 8.0), (0.65, 1.0), (0.7, 0.0)))
+    curve.write_text("kind,label,L,r_over_R,density,normalisation,source,figure_or_table,digitised_how\n" + rows + "\n")
+    out = tmp_path / "report"
+    build_report(pipe_sweep(tmp_path), out, references=[curve])
+    metrics = json.loads((out / "metrics.json").read_text())
+    compared = metrics["comparisons"]["distribution"]
+    assert [(c["group"], c["section_label"]) for c in compared] == [(60.0, "L = 0.69"), (800.0, "L = 0.69")]
+    assert compared[0]["distance"] < 0.3 < compared[1]["distance"]   # Re 60 piles up at 0.6 as the curve does
+    assert "My digitisation of S&amp;S 1962" in (out / "report.html").read_text()
