@@ -20,10 +20,11 @@ import xarray as xr
 from . import bootstrap, dimensionless
 from .annuli import find_annuli
 
+
 @dataclass(frozen=True)
 class Annulus:
-    """One stable position and the fraction of all bodies on it, with bands; its spread (std) and the bodies
-    and runs that most likely belong to it."""
+    """One stable position and the fraction of all bodies on it, with bands; its spread (std), the bodies
+    more likely on it than not, and the runs they are in."""
 
     position: float
     position_low: float

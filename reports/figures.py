@@ -159,8 +159,12 @@ def trajectories(results):
     return figure
 
 
-def _reference_curves(results, distribution, section, relative: bool, conditions):
-    """Reference distribution curves for one section and runs: (label, x, density) in the simulation's normalisation."""
+def _reference_curves(results, distribution, section, relative: bool):
+    """Reference distribution curves at one section: (label, x, density, first row) in the report's normalisation.
+
+    An ``area_density`` curve is scaled so that it integrates to 1 over the cross-section
+    (int f 2s ds for a pipe, int f ds for a channel), as the simulated density does.
+    """
     column = LATERAL_COLUMN.get(distribution.attrs["domain_kind"])
     wanted = "relative_to_initial" if relative else "area_density"
     kind, value, t_star = (str(section["section_kind"].values), float(section["section_value"]),
@@ -173,18 +177,14 @@ def _reference_curves(results, distribution, section, relative: bool, conditions
         rows = reference.table[(reference.table["normalisation"] == wanted)
                                & np.isclose(reference.table[at_column], at, rtol=1e-2, atol=1e-3)]
         for label, curve in rows.groupby("label"):
-            if not matches(curve.iloc[0].to_dict(), conditions)[0]:
-                continue
             curve = curve.sort_values(column)
-            density = curve["density"].to_numpy()
-            if not relative:   # rescale onto the simulation's normalisation over the bins the curve covers
-                centres, measure = distribution["bin_centre"].values, distribution["bin_measure"].values
-                inside = (centres >= curve[column].min()) & (centres <= curve[column].max())
-                interpolated = np.interp(centres[inside], curve[column], density)
-                reference_mass = np.sum(interpolated * measure[inside])
-                if reference_mass > 0:
-                    density = density * np.nansum(section["density"].values[inside] * measure[inside]) / reference_mass
-            curves.append((label, curve[column].to_numpy(), density))
+            x, density = curve[column].to_numpy(), curve["density"].to_numpy()
+            if not relative:
+                weight = 2 * x if distribution.attrs["domain_kind"] == "pipe" else np.ones_like(x)
+                integrand = density * weight
+                mass = float(np.sum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(x)))   # trapezoidal rule
+                density = density / mass if mass > 0 else density
+            curves.append((label, x, density, curve.iloc[0].to_dict()))
     return curves
 
 
@@ -202,8 +202,6 @@ def distributions(results):
     method = "BCa" if first.attrs["method"] == "bca" else first.attrs["method"]
     reference_styles = {}
     for colour, (value, dist, _) in zip(GROUP_COLOURS, shown):
-        runs = np.flatnonzero(np.isin(results.collection["run"].values, dist["run"].values))
-        conditions = run_conditions(results.collection.isel(run=runs))
         name = _group_label(results, value)
         for s in range(n):
             section = dist.isel(section=s)
@@ -213,8 +211,9 @@ def distributions(results):
                 axis.fill_between(edges, np.append(low, low[-1]), np.append(high, high[-1]), step="post",
                                   color=colour, alpha=0.22, lw=0)
                 axis.stairs(value_, edges, baseline=None, color=colour, lw=1.1, label=name)
-                for label, x, density in _reference_curves(results, dist, section, relative, conditions):
-                    axis.plot(x, density, ms=3, lw=0.7, label=label, **_style_of(reference_styles, label))
+                if colour == GROUP_COLOURS[0]:
+                    for label, x, density, _ in _reference_curves(results, dist, section, relative):
+                        axis.plot(x, density, ms=3, lw=0.7, label=label, **_style_of(reference_styles, label))
             if colour == GROUP_COLOURS[0]:
                 axes[0, s].stairs(dist["initial_density"].values, edges, baseline=None, color="0.45", ls="--", lw=0.8,
                                   label="$t = 0$" + (f" ({name})" if len(shown) > 1 else ""))

@@ -15,7 +15,8 @@ body { font-family: Georgia, 'DejaVu Serif', serif; max-width: 1150px; margin: 2
        color: #222; line-height: 1.4; }
 h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { font-size: 1.25em; border-bottom: 1px solid #ccc;
      margin-top: 1.8em; } h3 { font-size: 1.05em; }
-table { border-collapse: collapse; margin: 0.6em 0 1em; font-size: 0.88em; }
+table { border-collapse: collapse; margin: 0.6em 0 1em; font-size: 0.88em; display: block; max-width: 100%;
+        overflow-x: auto; }
 th, td { border: 1px solid #ddd; padding: 0.25em 0.55em; text-align: left; vertical-align: top; }
 th { background: #f3f3f3; } td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
@@ -65,17 +66,17 @@ def _interval(value, low, high) -> Raw:
 def _cell(cell, numeric: bool) -> str:
     if isinstance(cell, Raw):
         return cell
-    if numeric:
+    if numeric or isinstance(cell, float):
         return number(cell)
     return "–" if cell is None else html.escape(str(cell))
 
 
-def _table(header: list[str], rows: list[list], numeric: set[int] = frozenset()) -> str:
+def _table(header: list[str] | None, rows: list[list], numeric: set[int] = frozenset()) -> str:
     """A table; cells in the ``numeric`` columns are numbers printed by ``number`` (class "num")."""
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header or [])
     body = ["<tr>" + "".join(f'<td class="num">{_cell(c, True)}</td>' if i in numeric else f"<td>{_cell(c, False)}</td>"
                              for i, c in enumerate(row)) + "</tr>" for row in rows]
-    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+    return f"<table>{f'<tr>{head}</tr>' if head else ''}{''.join(body)}</table>"
 
 
 def _yes_no(value) -> Raw:
@@ -107,8 +108,8 @@ def _equilibrium_section(metrics: dict) -> str:
     first = eq["all_runs"]
     parts = [f"<h2>Stable positions</h2><p>Late-time position: each body's mean {lateral} over the last "
              f"{number(first['window'])} of its run; annuli from a Gaussian mixture over a uniform background "
-             f"(number by BIC); {number(first['confidence'])} bands from the {first['method']} cluster bootstrap "
-             f"over runs. Median drift of a body across the averaging window: "
+             f"(number by BIC); {number(first['confidence'] * 100)}% bands from the "
+             f"{'BCa' if first['method'] == 'bca' else first['method']} cluster bootstrap over runs. Median drift of a body across the averaging window: "
              f'<span class="num">{number(first["median_drift"])}</span> (a large drift means the runs have not '
              "settled).</p>"]
     rows = [] if eq["groups"] else _equilibrium_rows(
@@ -121,42 +122,67 @@ def _equilibrium_section(metrics: dict) -> str:
     return "".join(parts)
 
 
+class Sources:
+    """Numbers sources in order of first citation, for short "[n]" cells and a list under the tables."""
+
+    def __init__(self):
+        self.cited: list[str] = []
+
+    def cite(self, source: str) -> Raw:
+        if source not in self.cited:
+            self.cited.append(source)
+        return Raw(f"[{self.cited.index(source) + 1}]")
+
+    def listing(self) -> str:
+        items = "".join(f"<li>{html.escape(source)}</li>" for source in self.cited)
+        return f'<p class="muted">Sources:</p><ol class="muted">{items}</ol>' if self.cited else ""
+
+
+def _named(comparison: dict) -> Raw:
+    """A reference's label with its data set's name under it."""
+    return Raw(f"{html.escape(comparison['label'])}<br><span class='muted'>{html.escape(comparison['reference'])}</span>")
+
+
 def _comparison_section(metrics: dict) -> str:
     comparisons = metrics["comparisons"]
+    sources = Sources()
     parts = ["<h2>Comparisons with reference data</h2>"]
     if comparisons["equilibrium"]:
-        rows = [[c["group"], c["reference"], c["label"], c["source"], c["figure_or_table"], c["reference_value"],
+        rows = [[c["group"], _named(c), sources.cite(c["source"]), c["figure_or_table"], c["reference_value"],
                  _interval(c["simulated"], c["low"], c["high"]),
                  _interval(c["difference"], c["difference_low"], c["difference_high"]), _yes_no(c["inside"])]
                 for c in comparisons["equilibrium"]]
-        table = _table(["runs", "data set", "label", "source", "figure/table", "reference", "simulated [band]",
-                        "difference [band]", "reference in band"], rows, numeric={5, 6, 7})
-        parts.append("<h3>Stable position</h3>" + table)
+        parts.append("<h3>Stable position</h3>" + _table(
+            ["runs", "reference", "source", "figure/table", "value", "simulated [band]",
+             "simulated - reference [band]", "in band"], rows, numeric={4, 5, 6}))
     if comparisons["distribution"]:
-        rows = [[c["group"], c["section_label"], c["reference"], c["label"], c["source"], c["figure_or_table"],
+        rows = [[c["group"], c["section_label"], _named(c), sources.cite(c["source"]), c["figure_or_table"],
                  c["normalisation"], _interval(c["distance"], c["low"], c["high"]), c["bins_used"]]
                 for c in comparisons["distribution"]]
         parts.append("<h3>Distributions</h3><p>Total variation distance between bin probabilities (0: same shape, "
-                     "1: disjoint); sampling noise biases it above 0.</p>"
-                     + _table(["runs", "section", "data set", "label", "source", "figure/table", "normalisation",
-                               "distance [band]", "bins"], rows, numeric={7, 8}))
+                     "1: disjoint); sampling noise biases it above 0, so its band need not hold 0 even for a "
+                     "perfect match.</p>"
+                     + _table(["runs", "section", "reference", "source", "figure/table", "normalisation",
+                               "distance [band]", "bins"], rows, numeric={6, 7}))
     applied = [c for c in comparisons["inner_annulus"] if c["applies"]]
     if applied:
-        rows = [[c["group"], c["reference"], c["label"], c["source"], c["reynolds_number"], c["onset_reynolds_number"],
-                 "yes" if c["inner_annulus_expected"] else "no", "yes" if c["inner_annulus_found"] else "no",
-                 "yes" if c["agrees"] else "no"] for c in applied]
-        parts.append("<h3>Inner annulus</h3>" + _table(["runs", "data set", "label", "source", "Re", "onset Re",
-                                                        "expected", "found", "agrees"], rows, numeric={4, 5}))
+        rows = [[c["group"], _named(c), sources.cite(c["source"]), c["figure_or_table"], c["reynolds_number"],
+                 c["onset_reynolds_number"], _yes_no(c["inner_annulus_expected"]), _yes_no(c["inner_annulus_found"]),
+                 _yes_no(c["agrees"])] for c in applied]
+        parts.append("<h3>Inner annulus</h3>" + _table(["runs", "reference", "source", "figure/table", "Re",
+                                                        "onset Re", "expected", "found", "agrees"], rows,
+                                                       numeric={4, 5}))
     for shown in comparisons["shown_in_figures"]:
-        parts.append(f"<p>{html.escape(shown['reference'])} ({html.escape('; '.join(shown['sources']))}) is drawn in "
-                     f"the {html.escape(shown['where'])}.</p>")
+        marks = ", ".join(sources.cite(source) for source in shown["sources"])
+        parts.append(f"<p>{html.escape(shown['reference'])} {marks} is drawn in the {html.escape(shown['where'])}.</p>")
+    parts.append(sources.listing())
     if comparisons["unmatched"]:
         reasons = sorted({(u["reference"], u["reason"]) for u in comparisons["unmatched"]})
         items = "".join(f"<li>{html.escape(ref)}: {html.escape(reason)}</li>" for ref, reason in reasons)
         parts.append(f'<h3>Not compared</h3><p class="muted">Reference rows whose conditions the runs do not meet:</p>'
                      f'<ul class="muted">{items}</ul>')
-    if len(parts) == 1:
-        parts.append('<p class="muted">No reference data set applies to these runs.</p>')
+    if not (comparisons["equilibrium"] or comparisons["distribution"] or applied or comparisons["shown_in_figures"]):
+        parts.insert(1, '<p class="muted">No reference data set applies to these runs.</p>')
     return "".join(parts)
 
 
@@ -195,7 +221,7 @@ def _provenance_section(metrics: dict) -> str:
     counts = _table(["runs expected", "collected", "failed", "not finished", "GPU-hours", "CPU-hours"],
                     [[p["runs_expected"], p["runs_collected"], p["runs_failed"], p["runs_missing"], p["gpu_hours"],
                       p["cpu_hours"]]], numeric={0, 1, 2, 3, 4, 5})
-    parts = ["<h2>Provenance</h2>", counts, _table(["", ""], rows)]
+    parts = ["<h2>Provenance</h2>", counts, _table(None, rows)]
     if p["failed_runs"]:
         parts.append("<h3>Failed runs</h3>" + _table(["run", "error"], [[k, v or "–"] for k, v in p["failed_runs"].items()]))
     if p["missing_runs"]:
@@ -240,9 +266,12 @@ def render(metrics: dict, images: dict[str, bytes]) -> str:
         if "velocity_profile" in images:
             parts.append(_figure("velocity_profile", images["velocity_profile"]))
         if metrics["velocity_profile"]:
-            rows = [[e["run_id"], e["time"], e["relative_l2_error"]] for e in metrics["velocity_profile"]]
-            parts.append("<p>Relative L2 difference from the analytic laminar profile at each run's last sample.</p>"
-                         + _table(["run", "time [s]", "relative L2 difference"], rows, numeric={1, 2}))
+            rows = [[group["value"], group["runs"], group["median_relative_l2_error"], group["max_relative_l2_error"]]
+                    for group in metrics["velocity_profile"]["groups"]]
+            parts.append("<p>Relative L2 difference from the analytic laminar profile at each run's last sample "
+                         "(per run in metrics.json).</p>"
+                         + _table([metrics["settings"]["parameter_used"] or "runs", "runs", "median", "max"], rows,
+                                  numeric={1, 2, 3}))
     if metrics.get("references"):
         rows = [[r["name"], r["kind"], "; ".join(r["sources"])] for r in metrics["references"]]
         parts.append("<h2>Reference data used</h2>" + _table(["data set", "kind", "sources"], rows)

@@ -141,6 +141,21 @@ def run_groups(collection: xr.Dataset, parameter: str | None) -> list[tuple[obje
     return [(value, np.flatnonzero(values == value)) for value in ordered]
 
 
+def velocity_summary(results: Results) -> dict:
+    """Per-run velocity-profile errors and, per group of runs, their median and maximum."""
+    if not results.velocity_errors:
+        return {}
+    by_run = {e["run_id"]: e["relative_l2_error"] for e in results.velocity_errors}
+    groups = []
+    for value, runs in run_groups(results.collection, results.parameter):
+        errors = [by_run[i] for i in results.collection["run_id"].values[runs] if i in by_run]
+        finite = [e for e in errors if math.isfinite(e)]
+        groups.append({"value": value, "runs": len(errors),
+                       "median_relative_l2_error": float(np.median(finite)) if finite else float("nan"),
+                       "max_relative_l2_error": float(np.max(finite)) if finite else float("nan")})
+    return {"runs": results.velocity_errors, "groups": groups}
+
+
 def _compare(results: Results) -> dict:
     """Comparisons with every reference data set, each keeping its source."""
     kind = dimensionless.domain_kind(results.collection)
@@ -222,7 +237,7 @@ def to_metrics(results: Results, provenance: dict, figure_files: dict[str, str])
                    "bodies": int(collection["body_count"].sum())},
         "notes": results.notes,
         "figures": figure_files,
-        "velocity_profile": results.velocity_errors,
+        "velocity_profile": velocity_summary(results),
     }
     if results.distributions:
         first = results.distributions[0][1]

@@ -75,3 +75,17 @@ def test_errors_name_the_problem(tmp_path):
     empty = write_campaign(tmp_path, [{"dataset": None, "state": "failed"}])
     with pytest.raises(ValueError, match="no finished runs"):
         collect(empty)
+
+
+def test_analysis_reads_a_reopened_or_lazy_collection_alike(campaign, tmp_path):
+    from analysis import equilibrium, radial_distribution
+
+    eager = collect(campaign, lazy=False)
+    options = dict(sections_at=[0.0, 1e-4], times=[2.0], bins=8, resamples=200)
+    expected = radial_distribution(eager, **options)
+    with xr.open_dataset(write_collection(eager, tmp_path / "c.nc"), engine="netcdf4") as reopened:
+        xr.testing.assert_allclose(radial_distribution(reopened, **options)["density"], expected["density"])
+    lazy = collect(campaign, lazy=True)
+    xr.testing.assert_allclose(radial_distribution(lazy, **options)["density"], expected["density"])
+    assert equilibrium(lazy, resamples=200).annuli[0].position == pytest.approx(
+        equilibrium(eager, resamples=200).annuli[0].position)

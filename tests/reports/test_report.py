@@ -91,7 +91,8 @@ def test_fluid_only_report_shows_velocity_profiles(tmp_path):
     out = tmp_path / "report"
     page, metrics = check_agreement(out, build_report(fluid_only(tmp_path), out), ["velocity_profile"])
     assert "distributions" not in metrics and "Radial distributions" not in page
-    assert [round(e["relative_l2_error"], 2) for e in metrics["velocity_profile"]] == [0.01, 0.01]
+    assert [round(e["relative_l2_error"], 2) for e in metrics["velocity_profile"]["runs"]] == [0.01, 0.01]
+    assert [g["value"] for g in metrics["velocity_profile"]["groups"]] == [5e-05, 1e-04]
 
 
 def test_user_reference_csv_is_compared_and_cited(tmp_path):
