@@ -9,7 +9,8 @@ neighbouring components whose summed density has no dip between their means deep
 ``valley_ratio`` times the lower of the two peaks merge into one (a skewed annulus is one annulus);
 components wider than ``MAX_SPREAD`` join the background (an annulus is a concentration);
 components with less than ``min_fraction`` of the bodies, or fewer than ``min_bodies``, are
-dropped; the mixture is refitted from the survivors. An annulus's position is its mean mu_j and
+dropped (never the heaviest, so a handful of bodies still give one annulus); the mixture is
+refitted from the survivors. An annulus's position is its mean mu_j and
 its fraction of bodies w_j; 1 - sum_j w_j is the fraction between annuli.
 """
 
@@ -123,7 +124,8 @@ def find_annuli(positions, *, min_fraction: float = 0.05, min_bodies: int = 3, v
         if merge is not None:
             means, spreads = _merged(best, merge)
         else:
-            keep = (best.spreads <= MAX_SPREAD) & (best.weights >= needed)
+            heaviest = best.weights == best.weights.max()
+            keep = (best.spreads <= MAX_SPREAD) & ((best.weights >= needed) | heaviest)
             if keep.all():
                 return best
             if not keep.any():

@@ -10,7 +10,7 @@ from analysis.compare import LATERAL_COLUMN
 from analysis.reference import load_reference
 
 from . import figures, html
-from .metrics import analyse, to_metrics
+from .metrics import analyse, has_bodies, to_metrics
 from .provenance import provenance
 
 
@@ -31,13 +31,16 @@ def build_report(campaign_dir, out_dir, *, references=None) -> Path:
     Settings come from the campaign's ``[analysis]`` table (manifest.json, docs/data-format.md), with
     defaults where absent. ``references`` (names of shipped data sets or paths to CSVs in the schema of
     docs/reference-data.md) are compared besides those the campaign names; with neither, the shipped
-    sets for the campaign's domain are used. Returns the path of report.html.
+    sets for the campaign's domain are used (none for a campaign without bodies). Returns the path
+    of report.html.
     """
     campaign_dir, out_dir = Path(campaign_dir), Path(out_dir)
     settings = settings_from_table(read_manifest(campaign_dir).get("analysis"))
     collection = collect(campaign_dir)
     names = list(settings.reference) + [str(r) for r in references or []]
-    chosen = load_references(names or default_references(collection.attrs["domain_kind"]))
+    if not names and has_bodies(collection):
+        names = default_references(collection.attrs["domain_kind"])
+    chosen = load_references(names)
     results = analyse(collection, settings, chosen)
 
     (out_dir / "figures").mkdir(parents=True, exist_ok=True)

@@ -330,12 +330,10 @@ def stable_position(results):
 
 def velocity_profile(results):
     """Measured velocity profiles (dots) against the analytic laminar ones (lines) at several times, Fig. 3 style."""
+    from .metrics import run_groups
+
     ds = results.collection
-    if results.parameter is not None:
-        values = ds[results.parameter].values
-        runs = [int(np.flatnonzero(values == v)[0]) for v in dict.fromkeys(values.tolist())][:4]
-    else:
-        runs = [0]
+    runs = [int(members[0]) for _, members in _shown_groups(run_groups(ds, results.parameter), 4)]
     figure = _figure(3.4 * len(runs) if len(runs) > 1 else 3.8, 2.9)
     axes = np.atleast_1d(figure.subplots(1, len(runs), sharey=True, squeeze=False)[0])
     scale = np.broadcast_to(dimensionless.lateral_scale(ds).values, (ds.sizes["run"],))

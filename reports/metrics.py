@@ -77,7 +77,7 @@ def choose_sections(collection: xr.Dataset, settings: AnalysisSettings) -> tuple
 
 
 def choose_figures(collection: xr.Dataset, settings: AnalysisSettings, parameter: str | None) -> tuple[tuple[str, ...], list[str]]:
-    """The figures to draw: those asked for (or all) that the data allow, and notes on those left out."""
+    """The figures to draw: those asked for (or all) that the data allow, and notes on asked-for ones left out."""
     bodies = has_bodies(collection)
     possible = {
         "trajectories": bodies,
@@ -88,7 +88,7 @@ def choose_figures(collection: xr.Dataset, settings: AnalysisSettings, parameter
     why = {"trajectories": "the runs have no bodies", "distributions": "the runs have no bodies",
            "stable_position": "no bodies or no swept parameter", "velocity_profile": "no velocity profile across walls (box domain)"}
     wanted = settings.figures or tuple(possible)
-    notes = [f"figure {name!r} left out: {why[name]}" for name in wanted if not possible[name]]
+    notes = [f"figure {name!r} left out: {why[name]}" for name in settings.figures or () if not possible[name]]
     return tuple(name for name in wanted if possible[name]), notes
 
 

@@ -111,3 +111,9 @@ def test_window_out_of_range_is_refused():
     ds = migrating_collection(np.random.default_rng(7), runs=2)
     with pytest.raises(ValueError, match="equilibrium_window"):
         late_time_positions(ds, 0.0)
+
+
+def test_a_handful_of_bodies_still_gives_one_annulus():
+    positions = np.array([[0.61, 0.6, np.nan], [0.59, np.nan, np.nan]])
+    result = equilibrium_from_positions(positions, resamples=200)
+    assert len(result.annuli) == 1 and result.annuli[0].position == pytest.approx(0.6, abs=0.005)
