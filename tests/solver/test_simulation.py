@@ -11,9 +11,10 @@ def short(**changes):
     return transient_poiseuille_config(markers_across=10, end_time=0.05, sample_interval=0.02).replace(**changes)
 
 
-def test_same_config_same_result_on_cpu():
-    a = Simulation(short(), device="cpu").run()
-    b = Simulation(short(), device="cpu").run()
+def test_same_config_same_result(device):
+    """Deterministic: the sort is stable, the sums run in a fixed order, no atomic sums."""
+    a = Simulation(short(), device=device).run()
+    b = Simulation(short(), device=device).run()
     for name in ("velocity_profile", "kinetic_energy", "max_density_deviation", "time_step"):
         np.testing.assert_array_equal(a[name].values, b[name].values)
 
