@@ -114,6 +114,41 @@ def _estimate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _campaign_directory(args: argparse.Namespace) -> Path:
+    """The store directory named by ``args.campaign``: the directory itself, or the store of a campaign file."""
+    path = Path(args.campaign)
+    if path.is_dir():
+        if not (path / "manifest.json").exists():
+            raise UsageError(f"{path} is not a campaign directory (no manifest.json)")
+        return path
+    from .schema import load_campaign
+    from .store import Store
+
+    store = Store.for_campaign(args.root, load_campaign(path, None).name)
+    if not store.manifest_path.exists():
+        raise UsageError(f"{store.directory} holds no runs of {path} yet: run it first (pinch run {path})")
+    return store.directory
+
+
+def _collect(args: argparse.Namespace) -> int:
+    from analysis import collect, write_collection
+
+    directory = _campaign_directory(args)
+    dataset = collect(directory)
+    out = write_collection(dataset, args.output or directory / "collection.nc")
+    print(f"{directory.name}: {dataset.sizes.get('run', 0)} runs collected into {out}")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from reports import build_report
+
+    directory = _campaign_directory(args)
+    html = build_report(directory, args.output or directory / "report", references=args.reference)
+    print(f"{directory.name}: report {html} (figures and metrics.json beside it)")
+    return 0
+
+
 def _root_default() -> str:
     from .store import default_root
 
@@ -162,6 +197,20 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--benchmark", default=None,
                           help="throughput JSON of benchmarks/throughput.py (default: newest in reports/benchmarks/)")
     estimate.set_defaults(handler=_estimate)
+
+    collect = commands.add_parser("collect", help="the campaign's finished runs as one dataset (netCDF4)")
+    collect.add_argument("campaign", help="campaign store directory, or the campaign file (TOML)")
+    root_argument(collect)
+    collect.add_argument("-o", "--output", default=None, help="netCDF4 file (default: CAMPAIGN_DIR/collection.nc)")
+    collect.set_defaults(handler=_collect)
+
+    report = commands.add_parser("report", help="HTML report, PNG figures and metrics.json of a campaign")
+    report.add_argument("campaign", help="campaign store directory, or the campaign file (TOML)")
+    root_argument(report)
+    report.add_argument("-o", "--output", default=None, help="output directory (default: CAMPAIGN_DIR/report)")
+    report.add_argument("--reference", action="append", default=None,
+                        help="a shipped reference name or a CSV in the schema of docs/reference-data.md (repeatable)")
+    report.set_defaults(handler=_report)
     return parser
 
 

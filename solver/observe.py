@@ -90,7 +90,7 @@ class Recorder:
         name, _, long_name = profile_axis(self.config)
         coords = {
             "time": ("time", times, {"units": "s", "long_name": "simulated time"}),
-            "profile_bin": ("profile_bin", np.arange(len(self.centres))),
+            "profile_bin": ("profile_bin", np.arange(len(self.centres)), {"units": "1", "long_name": "index of the velocity-profile bin"}),
             "profile_coordinate": ("profile_bin", self.centres,
                                    {"units": "m", "long_name": f"{long_name} at the bin centre", "axis_name": name}),
         }
@@ -108,7 +108,7 @@ class Recorder:
         }
         if self.config.bodies:
             data.update(self._body_variables())
-            coords["body"] = ("body", np.arange(len(self.config.bodies)))
+            coords["body"] = ("body", np.arange(len(self.config.bodies)), {"units": "1", "long_name": "body index"})
             coords["component"] = ("component", ["x", "y", "z"])
             coords["quaternion_component"] = ("quaternion_component", ["x", "y", "z", "w"])
         analytic = self._analytic_profile(times)

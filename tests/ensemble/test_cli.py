@@ -72,7 +72,7 @@ def test_estimate_counts_the_markers_and_steps_a_run_takes(tiny):
     assert cost.gpu_hours == pytest.approx(cost.evaluations / 1e6 / 3600)
 
 
-def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, tmp_path, capsys):
+def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, tmp_path, capsys, monkeypatch):
     path = tiny(replicas=2)
     bench = tmp_path / "bench" / "h100.json"
     bench.parent.mkdir()
@@ -96,6 +96,7 @@ def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, t
     total = out.splitlines()[-2].split()
     assert total[0] == "total" and float(total[-1]) == pytest.approx(2 * hours, rel=1e-2)
     assert out.splitlines()[-1] == f"rate: {rate.source}"
+    monkeypatch.chdir(tmp_path)  # no reports/benchmarks/ here: the assumed rate is used and said so
     assert main(["estimate", str(path)]) == 0
     assert "rate: ASSUMED 2e+08 marker-evaluations/s" in capsys.readouterr().out
 
