@@ -1,0 +1,59 @@
+"""A report built from a tiny real campaign: the solver runs it through the ensemble, the report reads the store."""
+
+import json
+
+from ensemble.cli import main
+from reports import build_report
+
+from .test_report import check_agreement
+
+CAMPAIGN = """
+[campaign]
+name = "tiny_spheres"
+description = "three replicas of one sphere at a random position in a short pipe"
+replicas = 3
+seed = 7
+
+[base]
+domain = "pipe"
+radius = 1.0e-3
+reynolds = 5.0
+markers_per_body_radius = 2
+length_in_body_radii = 8
+
+[base.fluid]
+density = 1000.0
+viscosity = 1.0e-3
+
+[base.body]
+shape = "sphere"
+radius_ratio = 0.25
+
+[base.time]
+end_time = 0.01
+sample_interval = 0.005
+
+[placement]
+bodies = 1
+
+[analysis]
+figures = ["trajectories", "velocity_profile"]
+resamples = 200
+"""
+
+
+def test_report_of_a_real_campaign(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(CAMPAIGN)
+    root = tmp_path / "runs"
+    assert main(["run", str(path), "--root", str(root), "--device", "cpu"]) == 0
+    assert main(["collect", str(path), "--root", str(root)]) == 0
+    out = tmp_path / "report"
+    report = build_report(root / "tiny_spheres", out)
+    page, metrics = check_agreement(out, report, ["trajectories", "velocity_profile"])
+    p = metrics["provenance"]
+    assert (p["runs_expected"], p["runs_collected"], p["runs_failed"]) == (3, 3, 0)
+    assert metrics["domain"]["bodies"] == 3
+    manifest = json.loads((root / "tiny_spheres" / "manifest.json").read_text())
+    assert len({run["id"] for run in manifest["runs"]}) == 3
+    assert "tiny_spheres" in page and (root / "tiny_spheres" / "collection.nc").exists()
