@@ -55,15 +55,13 @@ def initial_motion(config: SimulationConfig, body: BodyConfig) -> tuple[np.ndarr
     return velocity, omega
 
 
-def wall_geometry(config: SimulationConfig, markers: MarkerSet) -> bd.WallGeometry:
+def wall_geometry(config: SimulationConfig) -> bd.WallGeometry:
     """The domain's walls as the kernels see them."""
     d = config.domain
     g = bd.WallGeometry()
     g.kind = {ChannelDomain: 1, PipeDomain: 2, DuctDomain: 3, BoxDomain: 0}[type(d)]
     g.width = getattr(d, "width", 0.0)
     g.radius = getattr(d, "radius", 0.0)
-    g.extent = wp.vec3(*markers.extent)
-    g.periodic = wp.vec3i(*(int(p) for p in markers.periodic))
     return g
 
 
@@ -153,7 +151,7 @@ class BodySystem:
         p.extent = wp.vec3(*markers.extent)
         p.periodic = wp.vec3i(*(int(v) for v in markers.periodic))
         self.params = p
-        self.walls = wall_geometry(config, markers)
+        self.walls = wall_geometry(config)
         self._flag = wp.zeros(1, dtype=float, device=device)
         g = bd.BodyGeometry()
         g.first_bce = self.first_bce
@@ -185,7 +183,7 @@ class BodySystem:
             self.bce_start, self.bce_force, self.bce_moment, self.bce_offset, self.orientation, self.omega,
             self.volume, cfg.fluid.viscosity, self.force, self.torque])
         wp.launch(lk.sphere_lubrication, dim=self.count, device=self.device, inputs=[
-            self.walls, self.shape, self.radii, self.position, self.velocity, self.count,
+            grid, self.walls, self.shape, self.radii, self.position, self.velocity, self.count,
             cfg.lubrication_range, cfg.fluid.viscosity, self.lub_force])
 
     def save_start(self) -> None:

@@ -121,7 +121,7 @@ class Simulation:
         self.cells = CellList(markers.origin, markers.extent, markers.periodic,
                               CELL_MARGIN * config.kernel_support, markers.count, self.device, reach=neighbour_reach)
         self.bodies = BodySystem(config, markers, self.device) if config.bodies else None
-        self.integrator = Integrator(self.markers, self.cells, sph_params(config), wall_geometry(config, markers),
+        self.integrator = Integrator(self.markers, self.cells, sph_params(config), wall_geometry(config),
                                      self.device, self.bodies)
         if self.bodies:
             self.bodies.place_markers(self.markers, self.cells.grid)

@@ -24,14 +24,11 @@ WALLS_DUCT = wp.constant(3)
 
 @wp.struct
 class WallGeometry:
-    """The domain's walls: kind (WALLS_*), width w (channel gap, duct side) [m], radius R (pipe)
-    [m], and the periodic box for body-body minimum images."""
+    """The domain's walls: kind (WALLS_*), width w (channel gap, duct side) [m], radius R (pipe) [m]."""
 
     kind: int
     width: float
     radius: float
-    extent: wp.vec3
-    periodic: wp.vec3i
 
 
 @wp.struct

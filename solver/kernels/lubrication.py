@@ -37,17 +37,8 @@ def wall_lubrication(radius: float, gap: float, towards_wall: wp.vec3, velocity:
     return towards_wall * (-c * wp.dot(velocity, towards_wall))
 
 
-@wp.func
-def _min_image_vec(d: wp.vec3, walls: WallGeometry) -> wp.vec3:
-    r = d
-    for axis in range(3):
-        if walls.periodic[axis] == 1:
-            r[axis] = r[axis] - walls.extent[axis] * wp.round(r[axis] / walls.extent[axis])
-    return r
-
-
 @wp.kernel
-def sphere_lubrication(walls: WallGeometry, shape: wp.array(dtype=wp.int32), radii: wp.array(dtype=wp.vec3),
+def sphere_lubrication(grid: CellGrid, walls: WallGeometry, shape: wp.array(dtype=wp.int32), radii: wp.array(dtype=wp.vec3),
                        position: wp.array(dtype=wp.vec3), velocity: wp.array(dtype=wp.vec3), count: int,
                        cutoff: float, viscosity: float, lub_force: wp.array(dtype=wp.vec3)):
     """Eq. 18 on each sphere from every other sphere and from the walls (one thread a body)."""
@@ -60,7 +51,7 @@ def sphere_lubrication(walls: WallGeometry, shape: wp.array(dtype=wp.int32), rad
         for j in range(count):
             if j == k or shape[j] != SHAPE_SPHERE:
                 continue
-            sep = _min_image_vec(position[j] - xk, walls)
+            sep = separation(grid, position[j], xk)
             dist = wp.length(sep)
             aj = radii[j][0]
             n = sep / dist

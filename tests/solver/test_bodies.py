@@ -92,7 +92,7 @@ def _lubrication_forces(config, device):
     sim = Simulation(config, device=device)
     b = sim.bodies
     wp.launch(lk.sphere_lubrication, dim=b.count, device=sim.device,
-              inputs=[b.walls, b.shape, b.radii, b.position, b.velocity, b.count,
+              inputs=[sim.cells.grid, b.walls, b.shape, b.radii, b.position, b.velocity, b.count,
                       config.lubrication_range, config.fluid.viscosity, b.lub_force])
     return b.lub_force.numpy().astype(float)
 
