@@ -489,9 +489,9 @@ def _validate_body_fits(c: SimulationConfig, k: int, b: BodyConfig) -> None:
             continue
         if not 0.0 <= b.position[axis] < length:
             _fail(f"{path}.position", f"its {'xyz'[axis]} must lie in [0, {length:g}) (the periodic box)", b.position)
-        if 2 * ext[axis] + c.kernel_support >= length:
-            _fail(path, f"does not fit the domain: its extent along {'xyz'[axis]} plus a kernel support "
-                        f"exceeds the periodic length {length:g} m", b.radii)
+        if 2 * ext[axis] + c.spacing > length:
+            _fail(path, f"does not fit the domain: its extent along {'xyz'[axis]} plus one spacing "
+                        f"exceeds the periodic length {length:g} m (it would touch its own periodic image)", b.radii)
     y, z = b.position[1], b.position[2]
     if isinstance(d, PipeDomain):
         reach = math.hypot(y, z) + shapes.extent_in_plane(b.shape, b.radii, b.orientation, 1, 2)
@@ -517,17 +517,22 @@ def _validate_body_overlaps(c: SimulationConfig) -> None:
     """No two bodies' bounding spheres (cylinders: circles) intersect, under the minimum image."""
     from . import shapes
 
-    lengths = _periodic_lengths(c.domain)
     bodies = c.bodies
-    for i in range(len(bodies)):
-        for j in range(i + 1, len(bodies)):
-            sep = np.subtract(bodies[i].position, bodies[j].position)
-            for axis, length in enumerate(lengths):
-                if length is not None:
-                    sep[axis] -= length * round(sep[axis] / length)
-            if "cylinder" in (bodies[i].shape, bodies[j].shape):
-                sep[2] = 0.0
-            reach = shapes.bounding_radius(bodies[i].shape, bodies[i].radii) + shapes.bounding_radius(bodies[j].shape, bodies[j].radii)
-            if float(np.linalg.norm(sep)) <= reach:
-                _fail(f"bodies[{i}]", f"overlaps bodies[{j}]: centres {np.linalg.norm(sep):.4g} m apart, "
-                                      f"bounding radii sum {reach:.4g} m", bodies[i].position)
+    if len(bodies) < 2:
+        return
+    lengths = np.array([0.0 if length is None else length for length in _periodic_lengths(c.domain)])
+    centres = np.array([b.position for b in bodies], dtype=float)
+    reach = np.array([shapes.bounding_radius(b.shape, b.radii) for b in bodies])
+    planar = np.array([b.shape == "cylinder" for b in bodies])
+    periodic = lengths > 0
+    safe = np.where(periodic, lengths, 1.0)
+    for i in range(len(bodies) - 1):
+        sep = centres[i + 1:] - centres[i]
+        sep = np.where(periodic, sep - safe * np.round(sep / safe), sep)
+        sep[planar[i + 1:] | planar[i], 2] = 0.0
+        dist = np.linalg.norm(sep, axis=1)
+        hit = np.nonzero(dist <= reach[i] + reach[i + 1:])[0]
+        if len(hit):
+            j = i + 1 + int(hit[0])
+            _fail(f"bodies[{i}]", f"overlaps bodies[{j}]: centres {dist[hit[0]]:.4g} m apart, "
+                                  f"bounding radii sum {reach[i] + reach[j]:.4g} m", bodies[i].position)

@@ -225,21 +225,41 @@ def _min_image(d: np.ndarray, periodic_lengths: np.ndarray) -> np.ndarray:
 def _outside_bodies(config: SimulationConfig, fluid: np.ndarray, bce: BodyMarkers, periodic_lengths) -> np.ndarray:
     """Mask of fluid markers outside every body and at least half a spacing from its BCE markers."""
     keep = np.ones(len(fluid), dtype=bool)
+    if not config.bodies:
+        return keep
+    tree = cKDTree(fluid)
     for k, b in enumerate(config.bodies):
         rotation = shapes.rotation_matrix(b.orientation)
-        rel = _min_image(fluid - np.asarray(b.position), periodic_lengths)
+        reach = shapes.bounding_radius(b.shape, b.radii) + config.spacing
+        idx = _fluid_near(tree, fluid, np.asarray(b.position), reach, periodic_lengths, b.shape == "cylinder")
+        rel = _min_image(fluid[idx] - np.asarray(b.position), periodic_lengths)
         if b.shape == "cylinder":
             rel[:, 2] = 0.0
-        near = np.linalg.norm(rel, axis=1) < shapes.bounding_radius(b.shape, b.radii) + config.spacing
-        sd, _ = shapes.signed_distance(b.shape, b.radii, rel[near] @ rotation)
+        sd, _ = shapes.signed_distance(b.shape, b.radii, rel @ rotation)
         world_offsets = bce.offsets[bce.start[k]:bce.start[k + 1]] @ rotation.T
         if b.shape == "cylinder":
             world_offsets = world_offsets.copy()
             world_offsets[:, 2] = 0.0
-        close, _ = cKDTree(world_offsets).query(rel[near], distance_upper_bound=0.5 * config.spacing)
-        idx = np.nonzero(near)[0]
+        close, _ = cKDTree(world_offsets).query(rel, distance_upper_bound=0.5 * config.spacing)
         keep[idx[(sd < 0) | np.isfinite(close)]] = False
     return keep
+
+
+def _fluid_near(tree: cKDTree, fluid: np.ndarray, centre: np.ndarray, reach: float, periodic_lengths,
+                spans_depth: bool) -> np.ndarray:
+    """Indices of fluid markers within ``reach`` of ``centre`` or of its periodic images (a cylinder:
+    within reach of its axis, over the whole depth)."""
+    if spans_depth:
+        rel = _min_image(fluid - centre, periodic_lengths)
+        return np.nonzero(np.hypot(rel[:, 0], rel[:, 1]) < reach)[0]
+    shifts = [np.array([0.0, 0.0, 0.0])]
+    for axis, length in enumerate(periodic_lengths):
+        if length > 0:
+            shifts = [s + d * np.eye(3)[axis] * length for s in shifts for d in (-1.0, 0.0, 1.0)]
+    found = set()
+    for shift in shifts:
+        found.update(tree.query_ball_point(centre + shift, reach))
+    return np.array(sorted(found), dtype=int)
 
 
 def _bce_world_positions(config: SimulationConfig, bce: BodyMarkers, origin, periodic_lengths) -> np.ndarray:

@@ -106,7 +106,7 @@ from solver import BodyConfig  # noqa: E402
      "bodies[0]: overlaps bodies[1]"),
     ((BodyConfig.sphere(3e-4, (5e-4, 1e-3, 5e-4)), BodyConfig.sphere(3e-4, (9.5e-4, 1e-3, 5e-4))),
      "bodies[0]: overlaps bodies[1]"),  # across the periodic x face
-    ((BodyConfig.sphere(4.5e-4, (5e-4, 1e-3, 5e-4)),), "bodies[0]: does not fit the domain"),
+    ((BodyConfig.sphere(4.8e-4, (5e-4, 1e-3, 5e-4)),), "bodies[0]: does not fit the domain"),
     ((BodyConfig.sphere(1e-4, (5e-4, 1e-3, 5e-4)),), "bodies[0].radii: the smallest semi-axis must span at least 2"),
     ((BodyConfig(shape="cube", radii=(3e-4,) * 3, position=(5e-4, 1e-3, 5e-4)),), "bodies[0].shape: must be one of"),
     ((BodyConfig(shape="sphere", radii=(3e-4, 2e-4, 3e-4), position=(5e-4, 1e-3, 5e-4)),), "must be equal for a sphere"),

@@ -1,0 +1,50 @@
+"""Every campaign file of the paper's studies: it loads and expands at each scale, estimates at ci
+and gpu scale, and its ci scale runs to the end with the real solver."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from ensemble.cli import main
+from ensemble.estimate import estimate, find_rate
+from ensemble.expand import expand
+from ensemble.schema import load_campaign
+
+CAMPAIGNS = sorted((Path(__file__).parents[2] / "campaigns").glob("*.toml"))
+STUDIES = ["poiseuille_transient", "cylinder_2d", "single_sphere", "segre_silberberg", "reynolds_sweep",
+           "concentration", "interparticle_distance", "spheroid_skewness", "sphere_size", "dense_ellipsoids"]
+
+
+def scales(path: Path) -> list[str]:
+    import tomllib
+
+    return sorted(tomllib.loads(path.read_text()).get("scale", {}))
+
+
+def test_every_study_of_the_paper_has_a_campaign_with_three_scales():
+    names = {p.stem for p in CAMPAIGNS}
+    assert set(STUDIES) <= names
+    for name in STUDIES:
+        assert scales(Path(__file__).parents[2] / "campaigns" / f"{name}.toml") == ["ci", "gpu", "paper"], name
+
+
+@pytest.mark.parametrize("path", CAMPAIGNS, ids=lambda p: p.stem)
+def test_campaign_expands_at_every_scale_and_estimates(path):
+    for scale in [None, *scales(path)]:
+        runs = expand(load_campaign(path, scale))
+        assert runs and len({r.id for r in runs}) == len(runs)
+        if scale in ("ci", "gpu"):
+            costs = estimate(runs, find_rate(rate=2e8))
+            assert all(c.markers > 0 and c.steps > 0 for c in costs)
+
+
+@pytest.mark.parametrize("path", [p for p in CAMPAIGNS if "ci" in scales(p)], ids=lambda p: p.stem)
+def test_ci_scale_runs_to_the_end(path, tmp_path):
+    root = tmp_path / "runs"
+    assert main(["run", str(path), "--scale", "ci", "--root", str(root), "--device", "cpu"]) == 0
+    store = next(root.iterdir())
+    manifest = json.loads((store / "manifest.json").read_text())
+    for run in manifest["runs"]:
+        status = json.loads((store / "runs" / run["id"] / "status.json").read_text())
+        assert status["state"] == "done" and (store / "runs" / run["id"] / "result.nc").exists()
