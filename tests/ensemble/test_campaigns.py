@@ -48,3 +48,11 @@ def test_ci_scale_runs_to_the_end(path, tmp_path):
     for run in manifest["runs"]:
         status = json.loads((store / "runs" / run["id"] / "status.json").read_text())
         assert status["state"] == "done" and (store / "runs" / run["id"] / "result.nc").exists()
+
+
+@pytest.mark.parametrize("path", CAMPAIGNS, ids=lambda p: p.stem)
+def test_references_named_by_a_campaign_exist(path):
+    from analysis import load_reference
+
+    for name in load_campaign(path).analysis.get("reference", []):
+        assert len(load_reference(name).table) > 0, name
