@@ -92,9 +92,7 @@ def _status(args: argparse.Namespace) -> int:
     if path.is_dir():
         if args.scale:
             raise UsageError("--scale applies to a campaign file; a store directory holds its own expansion")
-        store = Store(path)
-        if not store.manifest_path.exists():
-            raise UsageError(f"{path} is not a campaign directory (no manifest.json)")
+        store = Store(_campaign_directory(args))
         runs = store.manifest()["runs"]
     else:
         campaign, expanded = _load(args)

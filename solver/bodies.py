@@ -85,7 +85,7 @@ class BodySystem:
     stage's loads. Markers are the DeviceMarkers the BCE markers live in.
     """
 
-    def __init__(self, config: SimulationConfig, markers: MarkerSet, device):
+    def __init__(self, config: SimulationConfig, markers: MarkerSet, walls: bd.WallGeometry, device):
         self.config = config
         self.device = device
         self.count = len(config.bodies)
@@ -151,7 +151,7 @@ class BodySystem:
         p.extent = wp.vec3(*markers.extent)
         p.periodic = wp.vec3i(*(int(v) for v in markers.periodic))
         self.params = p
-        self.walls = wall_geometry(config)
+        self.walls = walls
         self._flag = wp.zeros(1, dtype=float, device=device)
         g = bd.BodyGeometry()
         g.first_bce = self.first_bce

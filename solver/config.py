@@ -11,6 +11,7 @@ import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, ClassVar
 
 import numpy as np
@@ -278,9 +279,9 @@ class SimulationConfig:
         """Delta_c, the gap below which lubrication acts [m]."""
         return self.spacing if self.lubrication_cutoff is None else self.lubrication_cutoff
 
-    @property
+    @cached_property
     def reference_velocity(self) -> float:
-        """V_max used for the speed of sound [m/s]."""
+        """V_max used for the speed of sound [m/s] (computed once: the time-step limits ask for it often)."""
         from .dimensionless import laminar_max_velocity
 
         if self.fluid.reference_velocity is not None:

@@ -74,7 +74,6 @@ class Recorder:
 
     def _analytic_profile(self, times: np.ndarray) -> np.ndarray | None:
         centres = np.zeros((len(self.centres), 3))
-        name, _, _ = profile_axis(self.config)
         if isinstance(self.config.domain, DuctDomain):
             centres[:, 2] = self.config.domain.width / 2
         centres[:, 1] = self.centres

@@ -120,9 +120,9 @@ class Simulation:
         self.markers = DeviceMarkers.from_markers(markers, config.fluid.density, self.device)
         self.cells = CellList(markers.origin, markers.extent, markers.periodic,
                               CELL_MARGIN * config.kernel_support, markers.count, self.device, reach=neighbour_reach)
-        self.bodies = BodySystem(config, markers, self.device) if config.bodies else None
-        self.integrator = Integrator(self.markers, self.cells, sph_params(config), wall_geometry(config),
-                                     self.device, self.bodies)
+        walls = wall_geometry(config)
+        self.bodies = BodySystem(config, markers, walls, self.device) if config.bodies else None
+        self.integrator = Integrator(self.markers, self.cells, sph_params(config), walls, self.device, self.bodies)
         if self.bodies:
             self.bodies.place_markers(self.markers, self.cells.grid)
         self._stats = wp.zeros(5, dtype=float, device=self.device)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
@@ -92,9 +92,10 @@ class DeviceMarkers:
             self.scratch[name] = src
 
     def to_numpy(self) -> dict[str, np.ndarray]:
-        """Host copies of the state, in the initial marker order (by marker_id)."""
+        """Host copies of the persistent state and the pressure, in the initial marker order (by
+        marker_id); the per-step scratch stays on the device."""
         ids = self.marker_id.numpy()
         inverse = np.empty_like(ids)
         inverse[ids] = np.arange(len(ids))
-        names = [f.name for f in fields(self) if f.name not in ("scratch", "marker_id")]
+        names = [name for name in SORTED_FIELDS if name != "marker_id"] + ["pressure"]
         return {name: getattr(self, name).numpy()[inverse] for name in names}
