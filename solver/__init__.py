@@ -21,10 +21,10 @@ from .config import (
     TimeConfig,
 )
 from .dimensionless import body_force_for_reynolds, laminar_max_velocity, laminar_mean_velocity, reynolds_number
-from .simulation import Simulation, SimulationDiverged
+from .simulation import BatchedSimulation, Simulation, SimulationDiverged, batch_key
 
 __all__ = [
     "BodyConfig", "BoxDomain", "ChannelDomain", "DuctDomain", "FluidConfig", "HealthConfig", "PipeDomain",
-    "SimulationConfig", "TimeConfig", "Simulation", "SimulationDiverged",
+    "SimulationConfig", "TimeConfig", "Simulation", "SimulationDiverged", "BatchedSimulation", "batch_key",
     "body_force_for_reynolds", "laminar_max_velocity", "laminar_mean_velocity", "reynolds_number",
 ]

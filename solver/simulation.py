@@ -255,3 +255,41 @@ class Simulation:
             warp_version=wp.__version__,
         )
         return recorder.dataset(attrs)
+
+
+def batch_key(config: SimulationConfig) -> str:
+    """Runs whose configs have equal keys may advance together in one BatchedSimulation: they agree
+    in everything but their bodies and their seed."""
+    return config.replace(bodies=(), seed=0).to_json(sort_keys=True)
+
+
+class BatchedSimulation:
+    """Independent runs ("replicas") of configs that share a ``batch_key``, advanced together on one device.
+
+    ``run()`` returns, for each config in order, its dataset or the SimulationDiverged that ended it:
+    one replica's failure never stops the others.
+    """
+
+    def __init__(self, configs, device: str | None = None):
+        configs = list(configs)
+        if not configs:
+            raise ValueError("BatchedSimulation: needs at least one config")
+        key = batch_key(configs[0])
+        for k, c in enumerate(configs[1:], start=1):
+            if batch_key(c) != key:
+                raise ValueError(f"BatchedSimulation: config {k} differs from config 0 in more than its bodies and "
+                                 f"seed (batch_key); such runs cannot share a batch")
+        self.configs = configs
+        self.device = resolve_device(device)
+        self._runs = [Simulation(c, device=self.device) for c in configs]
+        self.replica_marker_counts = [s.marker_count for s in self._runs]
+        self.marker_count = sum(self.replica_marker_counts)
+
+    def run(self) -> list:
+        results = []
+        for sim in self._runs:
+            try:
+                results.append(sim.run())
+            except SimulationDiverged as exc:
+                results.append(exc)
+        return results
