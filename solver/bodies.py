@@ -83,19 +83,26 @@ class BodySystem:
     The state: centre X (wrapped into the periodic box, with the wraps counted), velocity V,
     orientation q, angular velocity omega' in the body frame; the start-of-step copies; the
     stage's loads. Markers are the DeviceMarkers the BCE markers live in.
+
+    config: the run's config, or in a batch the config the replicas share (all but their bodies);
+    bodies: every replica's bodies, replica after replica (default: ``config.bodies``);
+    body_replica: the replica of each (default: all 0); replicas: how many replicas the batch holds.
     """
 
-    def __init__(self, config: SimulationConfig, markers: MarkerSet, walls: bd.WallGeometry, device):
+    def __init__(self, config: SimulationConfig, markers: MarkerSet, walls: bd.WallGeometry, device,
+                 bodies: list[BodyConfig] | None = None, body_replica: np.ndarray | None = None, replicas: int = 1):
         self.config = config
         self.device = device
-        self.count = len(config.bodies)
+        self.body_configs = list(config.bodies if bodies is None else bodies)
+        self.count = len(self.body_configs)
+        self.body_replica = np.zeros(self.count, dtype=np.int32) if body_replica is None else np.asarray(body_replica)
         self.first_bce = markers.count - markers.bodies.count
         fluid_density = config.fluid.density
         body_force = np.asarray(config.body_force)
         depth = getattr(config.domain, "depth", None)
 
         rows = []
-        for b in config.bodies:
+        for b in self.body_configs:
             length = depth if b.shape == "cylinder" else None
             vol = shapes.volume(b.shape, b.radii, length)
             mass = (b.density or fluid_density) * vol
@@ -105,7 +112,7 @@ class BodySystem:
                              velocity=v, omega_body=omega_body))
         self.volumes = np.array([r["volume"] for r in rows])
         self.masses = np.array([r["mass"] for r in rows])
-        self.initial_position = np.array([b.position for b in config.bodies], dtype=float)
+        self.initial_position = np.array([b.position for b in self.body_configs], dtype=float).reshape(-1, 3)
         self.extent = np.asarray(markers.extent)
         self.periodic = np.asarray(markers.periodic, dtype=bool)
 
@@ -121,10 +128,11 @@ class BodySystem:
         self.bce_force = wp.zeros(bm.count, dtype=wp.vec3, device=device)
         self.bce_moment = wp.zeros(bm.count, dtype=wp.vec3, device=device)
 
-        self.motion = arr([MOTION_CODES[b.motion] for b in config.bodies], wp.int32)
-        self.shape = arr([SHAPE_CODES[b.shape] for b in config.bodies], wp.int32)
-        self.planar = arr([int(b.shape == "cylinder") for b in config.bodies], wp.int32)
-        self.radii = arr([b.radii for b in config.bodies], wp.vec3)
+        self.replica = arr(self.body_replica, wp.int32)
+        self.motion = arr([MOTION_CODES[b.motion] for b in self.body_configs], wp.int32)
+        self.shape = arr([SHAPE_CODES[b.shape] for b in self.body_configs], wp.int32)
+        self.planar = arr([int(b.shape == "cylinder") for b in self.body_configs], wp.int32)
+        self.radii = arr([b.radii for b in self.body_configs], wp.vec3)
         self.mass = arr(self.masses, float)
         self.volume = arr(self.volumes, float)
         self.inertia = arr([r["inertia"] for r in rows], wp.vec3)
@@ -135,7 +143,7 @@ class BodySystem:
         self.position = arr(self.initial_position, wp.vec3)
         self.wraps = wp.zeros(self.count, dtype=wp.vec3i, device=device)
         self.velocity = arr([r["velocity"] for r in rows], wp.vec3)
-        self.orientation = wp.array(np.array([b.orientation for b in config.bodies], dtype=np.float32),
+        self.orientation = wp.array(np.array([b.orientation for b in self.body_configs], dtype=np.float32),
                                     dtype=wp.quat, device=device)
         self.omega = arr([r["omega_body"] for r in rows], wp.vec3)
         self.accel = wp.zeros(self.count, dtype=wp.vec3, device=device)
@@ -152,7 +160,7 @@ class BodySystem:
         p.periodic = wp.vec3i(*(int(v) for v in markers.periodic))
         self.params = p
         self.walls = walls
-        self._flag = wp.zeros(1, dtype=float, device=device)
+        self._flag = wp.zeros(replicas, dtype=float, device=device)
         g = bd.BodyGeometry()
         g.first_bce = self.first_bce
         g.bce_body = self.bce_body
@@ -174,37 +182,39 @@ class BodySystem:
         """Force and torque on every body: BCE pair forces, marker-wise and sphere lubrication."""
         cfg = self.config
         wp.launch(bk.bce_fluid_forces, dim=m.count, device=self.device, inputs=[
-            grid, m.x, m.v, m.rho, m.pressure, m.mass, m.kind, m.marker_id, m.surface_depth, m.boundary_omega,
+            grid, m.x, m.replica, m.v, m.rho, m.pressure, m.mass, m.kind, m.marker_id, m.surface_depth,
+            m.boundary_omega,
             self.geometry, params, self.bce_force, self.bce_moment])
         wp.launch(lk.marker_lubrication, dim=m.count, device=self.device, inputs=[
-            grid, m.x, m.v, m.kind, m.marker_id, self.first_bce, self.bce_body, self.shape, m.surface_depth,
+            grid, m.x, m.replica, m.v, m.kind, m.marker_id, self.first_bce, self.bce_body, self.shape, m.surface_depth,
             cfg.smoothing_length, cfg.lubrication_range, cfg.fluid.viscosity, self.bce_force])
         wp.launch(bk.sum_body_loads, dim=self.count, device=self.device, inputs=[
             self.bce_start, self.bce_force, self.bce_moment, self.bce_offset, self.orientation, self.omega,
             self.volume, cfg.fluid.viscosity, self.force, self.torque])
         wp.launch(lk.sphere_lubrication, dim=self.count, device=self.device, inputs=[
-            grid, self.walls, self.shape, self.radii, self.position, self.velocity, self.count,
+            grid, self.walls, self.replica, self.shape, self.radii, self.position, self.velocity, self.count,
             cfg.lubrication_range, cfg.fluid.viscosity, self.lub_force])
 
     def save_start(self) -> None:
         for name, copy in self.start_state.items():
             wp.copy(copy, getattr(self, name))
 
-    def advance(self, dt: float) -> None:
+    def advance(self, dt: float, active: wp.array) -> None:
+        """One stage of dt [s] from the step's start for the bodies of the replicas ``active`` marks."""
         s = self.start_state
         wp.launch(bk.advance_bodies, dim=self.count, device=self.device, inputs=[
-            self.params, self.motion, self.planar, self.mass, self.inertia, self.drive_force,
+            self.params, self.replica, active, self.motion, self.planar, self.mass, self.inertia, self.drive_force,
             self.force, self.torque, self.lub_force,
             s["position"], s["wraps"], s["velocity"], s["orientation"], s["omega"], dt,
             self.position, self.wraps, self.velocity, self.orientation, self.omega, self.accel, self.alpha])
 
     # ------------------------------------------------------------------ checks and samples
-    def through_walls(self, m: DeviceMarkers) -> bool:
-        """True if any body's surface has crossed a wall."""
+    def through_walls(self, m: DeviceMarkers) -> np.ndarray:
+        """Per replica, True if the surface of any of its bodies has crossed a wall."""
         self._flag.zero_()
         wp.launch(lk.bodies_through_walls, dim=m.count, device=self.device,
-                  inputs=[self.walls, m.kind, m.x, m.surface_normal, m.surface_depth, self._flag])
-        return bool(self._flag.numpy()[0])
+                  inputs=[self.walls, m.kind, m.replica, m.x, m.surface_normal, m.surface_depth, self._flag])
+        return self._flag.numpy() > 0
 
     def sample(self) -> dict[str, np.ndarray]:
         """Host copies of the bodies' state and loads, in world frame, x unwrapped [SI]."""
@@ -221,12 +231,13 @@ class BodySystem:
             "torque": self.torque.numpy().astype(np.float64),
         }
 
-    def overlapping_spheres(self) -> tuple[int, int] | None:
-        """A pair of spheres whose surfaces intersect (minimum image), or None."""
+    def overlapping_spheres(self, bodies: range) -> tuple[int, int] | None:
+        """A pair among ``bodies`` (indices) of spheres whose surfaces intersect (minimum image), or None."""
         x = self.position.numpy().astype(np.float64)
-        for i, bi in enumerate(self.config.bodies):
-            for j in range(i + 1, self.count):
-                bj = self.config.bodies[j]
+        for i in bodies:
+            bi = self.body_configs[i]
+            for j in range(i + 1, bodies.stop):
+                bj = self.body_configs[j]
                 if bi.shape != "sphere" or bj.shape != "sphere":
                     continue
                 d = x[j] - x[i]

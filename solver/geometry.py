@@ -321,3 +321,56 @@ def steady_velocity(config: SimulationConfig, positions: np.ndarray) -> np.ndarr
     """Steady laminar x-velocity at ``positions`` (zero in a box) [m/s]."""
     u = velocity_at(config, positions, np.inf)
     return np.zeros(len(positions)) if u is None else u
+
+
+@dataclass(frozen=True)
+class ReplicaLayout:
+    """Where each replica's markers and bodies sit in a stacked MarkerSet.
+
+    replica: (N,) replica of each marker; markers: per replica, the indices of its markers in
+    the stacked set, in its own MarkerSet's order; bodies: per replica, its range of body indices.
+    """
+
+    replica: np.ndarray
+    markers: list[np.ndarray]
+    bodies: list[range]
+
+
+def stack_replicas(sets: list[MarkerSet]) -> tuple[MarkerSet, ReplicaLayout]:
+    """One MarkerSet holding independent replicas of the same domain (a batch).
+
+    The replicas' fluid and wall markers come first, replica after replica, then every replica's
+    BCE markers, so that the stacked set keeps MarkerSet's rule that BCE markers come last; body
+    indices are renumbered across replicas. The replicas share the box; the neighbour search keeps
+    them apart by the ``replica`` tag.
+    """
+    first = sets[0]
+    own = [s.count - s.bodies.count for s in sets]
+    own_start = np.concatenate([[0], np.cumsum(own)])
+    bce_start = own_start[-1] + np.concatenate([[0], np.cumsum([s.bodies.count for s in sets])])
+    body_start = np.concatenate([[0], np.cumsum([len(s.bodies.start) - 1 for s in sets])])
+
+    def stacked(name: str) -> np.ndarray:
+        arrays = [getattr(s, name) for s in sets]
+        return np.concatenate([a[:n] for a, n in zip(arrays, own)] + [a[n:] for a, n in zip(arrays, own)])
+
+    markers = [np.concatenate([np.arange(own_start[r], own_start[r + 1]), np.arange(bce_start[r], bce_start[r + 1])])
+               for r in range(len(sets))]
+    replica = np.empty(int(bce_start[-1]), dtype=np.int32)
+    for r, index in enumerate(markers):
+        replica[index] = r
+    bodies = BodyMarkers(
+        body=np.concatenate([s.bodies.body + body_start[r] for r, s in enumerate(sets)]).astype(np.int64),
+        offsets=np.concatenate([s.bodies.offsets for s in sets]),
+        normals=np.concatenate([s.bodies.normals for s in sets]),
+        depths=np.concatenate([s.bodies.depths for s in sets]),
+        start=np.concatenate([[0]] + [s.bodies.start[1:] + (bce_start[r] - bce_start[0]) for r, s in enumerate(sets)]),
+    )
+    stacked_set = MarkerSet(
+        positions=stacked("positions"), velocities=stacked("velocities"), masses=stacked("masses"),
+        kinds=stacked("kinds"), normals=stacked("normals"), depths=stacked("depths"),
+        origin=first.origin, extent=first.extent, periodic=first.periodic, bodies=bodies,
+    )
+    layout = ReplicaLayout(replica=replica, markers=markers,
+                           bodies=[range(int(body_start[r]), int(body_start[r + 1])) for r in range(len(sets))])
+    return stacked_set, layout

@@ -22,11 +22,15 @@ EVALUATIONS_PER_STEP = 2
 
 
 class Integrator:
-    """Launches the kernels of one step on ``markers`` binned by ``cells``, with ``bodies`` if any."""
+    """Launches the kernels of one step on ``markers`` binned by ``cells``, with ``bodies`` if any.
+
+    active: per replica, 1 while it runs, 0 once it failed (its markers and bodies then stay put).
+    """
 
     def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, walls, device,
-                 bodies: BodySystem | None = None):
+                 active: wp.array, bodies: BodySystem | None = None):
         self.m = markers
+        self.active = active
         self.cells = cells
         self.params = params
         self.walls = walls
@@ -42,14 +46,14 @@ class Integrator:
         m, g, p = self.m, self.cells.grid, self.params
         self._launch(sph.equation_of_state, [m.kind, m.rho, p, m.pressure])
         self._launch(sph.extrapolate_boundary,
-                     [g, m.x, m.v, m.rho, m.kind, m.boundary_accel, p, m.pressure, m.rho])
+                     [g, m.x, m.replica, m.v, m.rho, m.kind, m.boundary_accel, p, m.pressure, m.rho])
 
     def evaluate_rates(self) -> None:
         """drho/dt, dv/dt and the XSPH transport velocity of the current state."""
         m, g, p = self.m, self.cells.grid, self.params
         self._boundary_conditions()
-        self._launch(sph.xsph_correction, [g, m.x, m.v, m.rho, m.mass, m.kind, p, m.transport_velocity])
-        self._launch(sph.fluid_rates, [g, m.x, m.v, m.transport_velocity, m.rho, m.pressure, m.mass,
+        self._launch(sph.xsph_correction, [g, m.x, m.replica, m.v, m.rho, m.mass, m.kind, p, m.transport_velocity])
+        self._launch(sph.fluid_rates, [g, m.x, m.replica, m.v, m.transport_velocity, m.rho, m.pressure, m.mass,
                                        m.kind, m.marker_id, m.surface_normal, m.surface_depth, m.boundary_omega,
                                        self.walls, self.body_geometry, p, m.drho_dt, m.dv_dt])
 
@@ -57,17 +61,17 @@ class Integrator:
         """Density of the fluid from the Shepard-normalised summation (Eq. 9)."""
         m, g, p = self.m, self.cells.grid, self.params
         self._boundary_conditions()
-        self._launch(sph.shepard_density, [g, m.x, m.rho, m.mass, m.kind, p, self._rho_new])
+        self._launch(sph.shepard_density, [g, m.x, m.replica, m.rho, m.mass, m.kind, p, self._rho_new])
         wp.copy(m.rho, self._rho_new)
 
     def _advance(self, dt: float) -> None:
         m = self.m
-        self._launch(sph.advance_fluid, [self.cells.grid, m.kind, m.x0, m.v0, m.rho0, m.transport_velocity,
+        self._launch(sph.advance_fluid, [self.cells.grid, m.kind, m.replica, self.active, m.x0, m.v0, m.rho0, m.transport_velocity,
                                          m.dv_dt, m.drho_dt, dt, m.x, m.v, m.rho])
 
     def sort(self) -> None:
         """Re-bins the markers and reorders every marker array by cell."""
-        self.m.reorder(self.cells.build(self.m.x))
+        self.m.reorder(self.cells.build(self.m.x, self.m.replica))
 
     def step(self, dt: float, reinitialise: bool) -> None:
         """Advances fluid and bodies by dt [s]; re-initialises the density first when asked."""
@@ -88,5 +92,5 @@ class Integrator:
             self.evaluate_rates()
             if bodies:
                 bodies.compute_loads(m, self.cells.grid, self.params)
-                bodies.advance(fraction * dt)
+                bodies.advance(fraction * dt, self.active)
             self._advance(fraction * dt)

@@ -14,7 +14,7 @@ import xarray as xr
 
 from . import dimensionless
 from .config import CELL_MARGIN, BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
-from .geometry import FLUID, build_markers
+from .geometry import FLUID, build_markers, stack_replicas
 from .bodies import BodySystem, wall_geometry
 from .integrator import EVALUATIONS_PER_STEP, Integrator
 from .kernels import sph
@@ -103,37 +103,234 @@ def domain_attributes(config: SimulationConfig) -> dict:
     return attrs
 
 
-class Simulation:
-    """A run of ``config`` on ``device`` ("cpu", "cuda:N", or None for the first GPU if any).
+def batch_key(config: SimulationConfig) -> str:
+    """Runs whose configs have equal keys may advance together in one BatchedSimulation: they agree
+    in everything but their bodies and their seed."""
+    return config.replace(bodies=(), seed=0).to_json(sort_keys=True)
 
-    ``run()`` advances to ``config.time.end_time`` and returns the sampled observables. The same
-    config on the CPU gives the same result every time. neighbour_reach: neighbour cells per
-    kernel support (a speed setting; results agree to round-off).
+
+class BatchedSimulation:
+    """Independent runs ("replicas") of configs that share a ``batch_key``, advanced together on one device.
+
+    The replicas' markers live in one set of arrays, each tagged with its replica, and one set of
+    kernel launches advances them all; the neighbour grid gives every replica cells of its own,
+    so no marker ever sees another replica's (solver.kernels.neighbours). All replicas take the
+    same time step, the smallest their stability limits allow. A replica whose health check fails
+    is frozen and reported; the others go on. ``run()`` returns, for each config in order, its
+    dataset or the SimulationDiverged that ended it. neighbour_reach: neighbour cells per search
+    radius (a speed setting; results agree to round-off).
     """
 
-    def __init__(self, config: SimulationConfig, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH):
-        self.config = config
+    def __init__(self, configs, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH):
+        configs = list(configs)
+        if not configs:
+            raise ValueError("BatchedSimulation: needs at least one config")
+        key = batch_key(configs[0])
+        for k, c in enumerate(configs[1:], start=1):
+            if batch_key(c) != key:
+                raise ValueError(f"BatchedSimulation: config {k} differs from config 0 in more than its bodies and "
+                                 f"seed (batch_key); such runs cannot share a batch")
+        self.configs = configs
+        self.config = configs[0].replace(bodies=())
         self.device = resolve_device(device)
-        markers = build_markers(config)
-        self.fluid_count = int(np.sum(markers.kinds == FLUID))
-        self.boundary_count = markers.count - self.fluid_count
-        self.markers = DeviceMarkers.from_markers(markers, config.fluid.density, self.device)
+        sets = [build_markers(c) for c in configs]
+        markers, self.layout = stack_replicas(sets)
+        self.replica_marker_counts = [s.count for s in sets]
+        self.replica_fluid_counts = [int(np.sum(s.kinds == FLUID)) for s in sets]
+        self.markers = DeviceMarkers.from_markers(markers, self.config.fluid.density, self.device,
+                                                  replica=self.layout.replica)
         self.cells = CellList(markers.origin, markers.extent, markers.periodic,
-                              CELL_MARGIN * config.kernel_support, markers.count, self.device, reach=neighbour_reach)
-        walls = wall_geometry(config)
-        self.bodies = BodySystem(config, markers, walls, self.device) if config.bodies else None
-        self.integrator = Integrator(self.markers, self.cells, sph_params(config), walls, self.device, self.bodies)
+                              CELL_MARGIN * self.config.kernel_support, markers.count, self.device,
+                              reach=neighbour_reach, replicas=len(configs))
+        walls = wall_geometry(self.config)
+        bodies = [b for c in configs for b in c.bodies]
+        body_replica = np.repeat(np.arange(len(configs), dtype=np.int32), [len(c.bodies) for c in configs])
+        self.bodies = (BodySystem(self.config, markers, walls, self.device, bodies=bodies, body_replica=body_replica,
+                                  replicas=len(configs)) if bodies else None)
+        self.active = wp.ones(len(configs), dtype=wp.int32, device=self.device)
+        self.failures: list[SimulationDiverged | None] = [None] * len(configs)
+        self.integrator = Integrator(self.markers, self.cells, sph_params(self.config), walls, self.device,
+                                     self.active, self.bodies)
         if self.bodies:
             self.bodies.place_markers(self.markers, self.cells.grid)
-        self._stats = wp.zeros(5, dtype=float, device=self.device)
+        self._stats = wp.zeros((len(configs), 5), dtype=float, device=self.device)
         self.time = 0.0
         self.step_count = 0
-        self.limits = step_limits(config, 0.0, float(np.linalg.norm(config.body_force)))
-        self.dt = config.time.fixed_time_step or self.limits.stable
+        self.limits = step_limits(self.config, 0.0, float(np.linalg.norm(self.config.body_force)))
+        self.dt = self.config.time.fixed_time_step or self.limits.stable
 
     @property
     def marker_count(self) -> int:
         return self.markers.count
+
+    @property
+    def replica_count(self) -> int:
+        return len(self.configs)
+
+    def running(self) -> list[int]:
+        """The replicas that have not failed."""
+        return [r for r, f in enumerate(self.failures) if f is None]
+
+    def replica_state(self, replica: int) -> dict[str, np.ndarray]:
+        """Host copies of every marker array of one replica, in its own initial marker order."""
+        return {k: v[self.layout.markers[replica]] for k, v in self.markers.to_numpy().items()}
+
+    # ---------------------------------------------------------------- stepping
+    def step(self, dt: float | None = None) -> None:
+        """Advances one time step of ``dt`` [s] (default: the current time step)."""
+        dt = self.dt if dt is None else dt
+        interval = self.config.time.density_reinit_interval
+        reinit = self.step_count > 0 and self.step_count % interval == 0
+        self.integrator.step(dt, reinit)
+        self.time += dt
+        self.step_count += 1
+        if self.step_count % self.config.time.control_interval == 0:
+            self.check_health()
+
+    def _fail(self, replica: int, cause: str) -> None:
+        """Records replica's failure and freezes it (a lone Simulation raises instead)."""
+        self.failures[replica] = SimulationDiverged(self.time, self.step_count, cause)
+        active = self.active.numpy()
+        active[replica] = 0
+        self.active.assign(active)
+
+    def check_health(self) -> None:
+        """Fails every replica whose state is broken; then sets the adaptive time step from the rest."""
+        m, h = self.markers, self.config.health
+        self._stats.zero_()
+        wp.launch(sph.fluid_health, dim=m.count,
+                  inputs=[m.kind, m.replica, m.x, m.v, m.dv_dt, m.rho, self.cells.grid, self.config.fluid.density,
+                          self._stats],
+                  device=self.device)
+        stats = self._stats.numpy().astype(np.float64)
+        bodies_through = self.bodies.through_walls(m) if self.bodies else None
+        body_state = self.bodies.sample() if self.bodies else None
+        limits = {}
+        for r in self.running():
+            cause = self._replica_fault(r, stats[r], bodies_through, body_state)
+            if cause:
+                self._fail(r, cause)
+                continue
+            limits[r] = step_limits(self.config, stats[r, 0], stats[r, 1])
+        if not limits:
+            return
+        self.limits = min(limits.values(), key=lambda lim: lim.stable)
+        for r, lim in limits.items():
+            if self.dt > h.max_time_step_ratio * lim.stable:
+                self._fail(r, f"CFL violated: time step {self.dt:.3g} s exceeds the stable limit {lim.stable:.3g} s "
+                              f"(acoustic {lim.acoustic:.3g}, viscous {lim.viscous:.3g}, force {lim.force:.3g}) "
+                              f"by more than {h.max_time_step_ratio:g}x")
+        if self.config.time.fixed_time_step is None:
+            self.dt = self.limits.stable
+
+    def _replica_fault(self, r: int, stats: np.ndarray, bodies_through, body_state) -> str | None:
+        """What is wrong with replica r, or None."""
+        h = self.config.health
+        max_speed, _, max_dev, non_finite, escaped = stats
+        if self.bodies:
+            own = self.layout.bodies[r]
+            if bodies_through[r]:
+                return "a body crossed a wall (its surface lies beyond the wall)"
+            bad = [k for k in own if not all(np.all(np.isfinite(v[k])) for v in body_state.values())]
+            if bad:
+                return f"body {bad[0] - own.start} has a non-finite state (NaN or inf)"
+            pair = self.bodies.overlapping_spheres(own)
+            if pair:
+                return f"bodies {pair[0] - own.start} and {pair[1] - own.start} overlap"
+        if non_finite:
+            return "non-finite position, velocity, acceleration or density (NaN or inf)"
+        if escaped:
+            return "a fluid marker left the domain through a wall"
+        if max_dev > h.max_density_deviation:
+            return f"max |rho/rho0 - 1| = {max_dev:.3g} exceeds the bound {h.max_density_deviation:g}"
+        mach = max_speed / self.config.sound_speed
+        if mach > h.max_mach:
+            return (f"Mach number |v|max / c_s = {mach:.3g} exceeds the bound {h.max_mach:g} "
+                    f"(|v|max = {max_speed:.3g} m/s, c_s = {self.config.sound_speed:.3g} m/s)")
+        return None
+
+    # ---------------------------------------------------------------- running
+    def _sample_times(self) -> list[float]:
+        t_cfg = self.config.time
+        n_samples = int(math.floor(t_cfg.end_time / t_cfg.sample_interval + 1e-9))
+        times = [k * t_cfg.sample_interval for k in range(n_samples + 1)]
+        if t_cfg.end_time - times[-1] > 1e-9 * t_cfg.end_time:
+            times.append(t_cfg.end_time)
+        return times
+
+    def _sample(self, recorders) -> None:
+        state = self.markers.to_numpy()
+        bodies = self.bodies.sample() if self.bodies else None
+        for r in self.running():
+            own = self.layout.bodies[r]
+            recorders[r].sample(time=self.time, step=self.step_count, time_step=self.dt,
+                                state={k: v[self.layout.markers[r]] for k, v in state.items()},
+                                bodies={k: v[own.start:own.stop] for k, v in bodies.items()} if len(own) else None)
+
+    def run(self, observer: Callable[["BatchedSimulation"], None] | None = None) -> list:
+        """Advances every replica to the end time, sampling every ``sample_interval``.
+
+        Returns, per config, its dataset or the SimulationDiverged that stopped it. observer:
+        called with the simulation at every sample time (after the sample is taken).
+        """
+        end = self.config.time.end_time
+        recorders = [Recorder(c) for c in self.configs]
+        start = wallclock.perf_counter()
+        start_step = self.step_count
+        for target in self._sample_times():
+            while target - self.time > 1e-9 * end and self.running():
+                self.step(min(self.dt, target - self.time))
+            if not self.running():
+                break
+            self.time = max(self.time, target)
+            self._sample(recorders)
+            if observer is not None:
+                observer(self)
+        wp.synchronize_device(self.device)
+        wall = wallclock.perf_counter() - start
+        steps = self.step_count - start_step
+        rate = self.marker_count * EVALUATIONS_PER_STEP * steps / wall if wall > 0 else 0.0
+        results = []
+        for r, config in enumerate(self.configs):
+            if self.failures[r] is not None:
+                results.append(self.failures[r])
+                continue
+            attrs = domain_attributes(config)
+            attrs.update(
+                config_json=config.to_json(),
+                device=self.device,
+                device_name=wp.get_device(self.device).name,
+                host=platform.node(),
+                fluid_markers=self.replica_fluid_counts[r],
+                boundary_markers=self.replica_marker_counts[r] - self.replica_fluid_counts[r],
+                steps=steps,
+                wall_time=wall,
+                batch_size=self.replica_count,
+                batch_markers=self.marker_count,
+                marker_evaluations_per_second=rate,
+                warp_version=wp.__version__,
+            )
+            results.append(recorders[r].dataset(attrs))
+        return results
+
+
+class Simulation(BatchedSimulation):
+    """A run of ``config`` on ``device`` ("cpu", "cuda:N", or None for the first GPU if any).
+
+    ``run()`` advances to ``config.time.end_time`` and returns the sampled observables; a broken
+    state raises SimulationDiverged (from ``step`` at the health check that found it). The same
+    config on the CPU gives the same result every time. neighbour_reach: neighbour cells per
+    search radius (a speed setting; results agree to round-off).
+    """
+
+    def __init__(self, config: SimulationConfig, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH):
+        super().__init__([config], device, neighbour_reach=neighbour_reach)
+        self.config = config
+        self.fluid_count = self.replica_fluid_counts[0]
+        self.boundary_count = self.marker_count - self.fluid_count
+
+    def _fail(self, replica: int, cause: str) -> None:
+        raise SimulationDiverged(self.time, self.step_count, cause)
 
     def state(self) -> dict[str, np.ndarray]:
         """Host copies of every marker array, in the initial marker order."""
@@ -159,137 +356,9 @@ class Simulation:
         v[fluid] = velocities[ids[fluid]]
         self.markers.v.assign(v)
 
-    # ---------------------------------------------------------------- stepping
-    def step(self, dt: float | None = None) -> None:
-        """Advances one time step of ``dt`` [s] (default: the current time step)."""
-        dt = self.dt if dt is None else dt
-        interval = self.config.time.density_reinit_interval
-        reinit = self.step_count > 0 and self.step_count % interval == 0
-        self.integrator.step(dt, reinit)
-        self.time += dt
-        self.step_count += 1
-        if self.step_count % self.config.time.control_interval == 0:
-            self.check_health()
-
-    def check_health(self) -> None:
-        """Raises SimulationDiverged if the state is broken; else updates the adaptive time step."""
-        m, h = self.markers, self.config.health
-        self._stats.zero_()
-        wp.launch(sph.fluid_health, dim=m.count,
-                  inputs=[m.kind, m.x, m.v, m.dv_dt, m.rho, self.cells.grid, self.config.fluid.density, self._stats],
-                  device=self.device)
-        max_speed, max_accel, max_dev, non_finite, escaped = (float(s) for s in self._stats.numpy())
-
-        def diverged(cause: str):
-            raise SimulationDiverged(self.time, self.step_count, cause)
-
-        if self.bodies:
-            self._check_bodies(diverged)
-        if non_finite:
-            diverged("non-finite position, velocity, acceleration or density (NaN or inf)")
-        if escaped:
-            diverged("a fluid marker left the domain through a wall")
-        if max_dev > h.max_density_deviation:
-            diverged(f"max |rho/rho0 - 1| = {max_dev:.3g} exceeds the bound {h.max_density_deviation:g}")
-        mach = max_speed / self.config.sound_speed
-        if mach > h.max_mach:
-            diverged(f"Mach number |v|max / c_s = {mach:.3g} exceeds the bound {h.max_mach:g} "
-                     f"(|v|max = {max_speed:.3g} m/s, c_s = {self.config.sound_speed:.3g} m/s)")
-        self.limits = step_limits(self.config, max_speed, max_accel)
-        if self.dt > h.max_time_step_ratio * self.limits.stable:
-            lim = self.limits
-            diverged(f"CFL violated: time step {self.dt:.3g} s exceeds the stable limit {lim.stable:.3g} s "
-                     f"(acoustic {lim.acoustic:.3g}, viscous {lim.viscous:.3g}, force {lim.force:.3g}) "
-                     f"by more than {h.max_time_step_ratio:g}x")
-        if self.config.time.fixed_time_step is None:
-            self.dt = self.limits.stable
-
-    def _check_bodies(self, diverged) -> None:
-        b = self.bodies
-        state = b.sample()
-        if b.through_walls(self.markers):
-            diverged("a body crossed a wall (its surface lies beyond the wall)")
-        bad = [k for k in range(b.count) if not all(np.all(np.isfinite(v[k])) for v in state.values())]
-        if bad:
-            diverged(f"body {bad[0]} has a non-finite state (NaN or inf)")
-        pair = b.overlapping_spheres()
-        if pair:
-            diverged(f"bodies {pair[0]} and {pair[1]} overlap")
-
-    # ---------------------------------------------------------------- running
     def run(self, observer: Callable[["Simulation"], None] | None = None) -> xr.Dataset:
         """Advances to the end time, sampling every ``sample_interval``; returns the observables.
 
         observer: called with the simulation at every sample time (after the sample is taken).
         """
-        t_cfg = self.config.time
-        recorder = Recorder(self.config)
-        n_samples = int(math.floor(t_cfg.end_time / t_cfg.sample_interval + 1e-9))
-        sample_times = [k * t_cfg.sample_interval for k in range(n_samples + 1)]
-        if t_cfg.end_time - sample_times[-1] > 1e-9 * t_cfg.end_time:
-            sample_times.append(t_cfg.end_time)
-        start = wallclock.perf_counter()
-        start_step = self.step_count
-        for target in sample_times:
-            while target - self.time > 1e-9 * t_cfg.end_time:
-                self.step(min(self.dt, target - self.time))
-            self.time = max(self.time, target)
-            recorder.sample(time=self.time, step=self.step_count, time_step=self.dt, state=self.state(),
-                            bodies=self.bodies.sample() if self.bodies else None)
-            if observer is not None:
-                observer(self)
-        wp.synchronize_device(self.device)
-        wall = wallclock.perf_counter() - start
-        steps = self.step_count - start_step
-        attrs = domain_attributes(self.config)
-        attrs.update(
-            config_json=self.config.to_json(),
-            device=self.device,
-            device_name=wp.get_device(self.device).name,
-            host=platform.node(),
-            fluid_markers=self.fluid_count,
-            boundary_markers=self.boundary_count,
-            steps=steps,
-            wall_time=wall,
-            marker_evaluations_per_second=self.marker_count * EVALUATIONS_PER_STEP * steps / wall if wall > 0 else 0.0,
-            warp_version=wp.__version__,
-        )
-        return recorder.dataset(attrs)
-
-
-def batch_key(config: SimulationConfig) -> str:
-    """Runs whose configs have equal keys may advance together in one BatchedSimulation: they agree
-    in everything but their bodies and their seed."""
-    return config.replace(bodies=(), seed=0).to_json(sort_keys=True)
-
-
-class BatchedSimulation:
-    """Independent runs ("replicas") of configs that share a ``batch_key``, advanced together on one device.
-
-    ``run()`` returns, for each config in order, its dataset or the SimulationDiverged that ended it:
-    one replica's failure never stops the others.
-    """
-
-    def __init__(self, configs, device: str | None = None):
-        configs = list(configs)
-        if not configs:
-            raise ValueError("BatchedSimulation: needs at least one config")
-        key = batch_key(configs[0])
-        for k, c in enumerate(configs[1:], start=1):
-            if batch_key(c) != key:
-                raise ValueError(f"BatchedSimulation: config {k} differs from config 0 in more than its bodies and "
-                                 f"seed (batch_key); such runs cannot share a batch")
-        self.configs = configs
-        self.device = resolve_device(device)
-        self._runs = [Simulation(c, device=self.device) for c in configs]
-        self.replica_marker_counts = [s.marker_count for s in self._runs]
-        self.marker_count = sum(self.replica_marker_counts)
-
-    def run(self) -> list:
-        results = []
-        for sim in self._runs:
-            try:
-                results.append(sim.run())
-            except SimulationDiverged as exc:
-                results.append(exc)
-        return results
+        return super().run(observer)[0]

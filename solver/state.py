@@ -11,14 +11,15 @@ from .geometry import MarkerSet
 from .kernels.neighbours import gather
 
 #: Attributes that follow a marker when the arrays are reordered by cell.
-SORTED_FIELDS = ("x", "v", "rho", "mass", "kind", "marker_id", "surface_normal", "surface_depth")
+SORTED_FIELDS = ("x", "v", "rho", "mass", "kind", "replica", "marker_id", "surface_normal", "surface_depth")
 
 
 @dataclass
 class DeviceMarkers:
     """Structure-of-arrays marker storage.
 
-    x [m], v [m/s], rho [kg/m^3], mass [kg], kind, marker_id (the index in the initial MarkerSet),
+    x [m], v [m/s], rho [kg/m^3], mass [kg], kind, replica (the run of a batch the marker belongs
+    to), marker_id (the index in the initial MarkerSet),
     and for boundary markers surface_normal (into the fluid) and surface_depth (behind the
     surface) [m]: the persistent state, kept sorted by cell. pressure [Pa], boundary_accel
     [m/s^2] and a BCE marker's boundary_omega (its body's angular velocity) [rad/s] are set for every force evaluation; x0, v0, rho0 hold the state at the
@@ -30,6 +31,7 @@ class DeviceMarkers:
     rho: wp.array
     mass: wp.array
     kind: wp.array
+    replica: wp.array
     marker_id: wp.array
     surface_normal: wp.array
     surface_depth: wp.array
@@ -45,8 +47,10 @@ class DeviceMarkers:
     scratch: dict
 
     @classmethod
-    def from_markers(cls, m: MarkerSet, density: float, device) -> "DeviceMarkers":
+    def from_markers(cls, m: MarkerSet, density: float, device, replica: np.ndarray | None = None) -> "DeviceMarkers":
+        """The device copy of ``m``; ``replica``: each marker's replica (default: all 0)."""
         n = m.count
+        replica = np.zeros(n, dtype=np.int32) if replica is None else np.asarray(replica, dtype=np.int32)
 
         def vec(a):
             return wp.array(np.asarray(a, dtype=np.float32), dtype=wp.vec3, device=device)
@@ -60,6 +64,7 @@ class DeviceMarkers:
             rho=wp.array(np.full(n, density, dtype=np.float32), dtype=float, device=device),
             mass=wp.array(m.masses.astype(np.float32), dtype=float, device=device),
             kind=wp.array(m.kinds.astype(np.int32), dtype=wp.int32, device=device),
+            replica=wp.array(replica, dtype=wp.int32, device=device),
             marker_id=wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=device),
             surface_normal=vec(m.normals),
             surface_depth=wp.array(m.depths.astype(np.float32), dtype=float, device=device),

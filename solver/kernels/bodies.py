@@ -10,7 +10,7 @@ in the body frame and renormalised every stage.
 import warp as wp
 
 from .boundaries import BodyGeometry, distance_to_body
-from .neighbours import CellGrid, cell_of, separation, stencil_segment, wrap_position
+from .neighbours import CellGrid, cell_position, separation, stencil_segment, wrap_position
 from .sph import BODY, FLUID, SPHParams, kernel_gradient, no_slip_difference, no_slip_factor, pair_acceleration
 
 wp.set_module_options({"enable_backward": False})
@@ -51,7 +51,8 @@ def place_bce_markers(grid: CellGrid, kind: wp.array(dtype=wp.int32), marker_id:
 
 
 @wp.kernel
-def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
+                     v: wp.array(dtype=wp.vec3),
                      rho: wp.array(dtype=float), pressure: wp.array(dtype=float), mass: wp.array(dtype=float),
                      kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
                      surface_depth: wp.array(dtype=float), boundary_omega: wp.array(dtype=wp.vec3),
@@ -78,9 +79,10 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dty
     dj = surface_depth[j]
     force = wp.vec3(0.0)
     moment = wp.vec3(0.0)
-    home = cell_of(grid, xj)
+    cp = cell_position(grid, xj)
+    rep = replica[j]
     for s in range(grid.segments):
-        seg = stencil_segment(grid, home, s)
+        seg = stencil_segment(grid, cp, rep, s)
         for i in range(seg[0], seg[1]):
             if kind[i] != FLUID:
                 continue
@@ -138,7 +140,8 @@ class BodyParams:
 
 
 @wp.kernel
-def advance_bodies(params: BodyParams, motion: wp.array(dtype=wp.int32), planar: wp.array(dtype=wp.int32),
+def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), active: wp.array(dtype=wp.int32),
+                   motion: wp.array(dtype=wp.int32), planar: wp.array(dtype=wp.int32),
                    mass: wp.array(dtype=float), inertia: wp.array(dtype=wp.vec3),
                    drive_force: wp.array(dtype=wp.vec3), force: wp.array(dtype=wp.vec3),
                    torque: wp.array(dtype=wp.vec3), lub_force: wp.array(dtype=wp.vec3),
@@ -155,8 +158,11 @@ def advance_bodies(params: BodyParams, motion: wp.array(dtype=wp.int32), planar:
     gradient's force; T the torque of the marker forces. "no_rotation" holds w = 0;
     "fixed" holds the body still; planar bodies (cylinders) keep V_z = 0 and rotate about z only.
     Centres are wrapped into the periodic box, the wraps counted so the travel can be unwrapped.
+    The bodies of a replica that is no longer active (it failed) stay as they are.
     """
     k = wp.tid()
+    if active[body_replica[k]] == 0:
+        return
     mode = motion[k]
     if mode == MOTION_FIXED:
         x[k] = x0[k]

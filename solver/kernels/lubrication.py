@@ -12,7 +12,7 @@ stays finite; an actual overlap is caught by the health check.
 import warp as wp
 
 from .boundaries import SHAPE_SPHERE, WALLS_CHANNEL, WALLS_DUCT, WALLS_PIPE, WallGeometry
-from .neighbours import CellGrid, cell_of, separation, stencil_segment
+from .neighbours import CellGrid, cell_position, separation, stencil_segment
 from .sph import BODY, WALL
 
 wp.set_module_options({"enable_backward": False})
@@ -38,10 +38,11 @@ def wall_lubrication(radius: float, gap: float, towards_wall: wp.vec3, velocity:
 
 
 @wp.kernel
-def sphere_lubrication(grid: CellGrid, walls: WallGeometry, shape: wp.array(dtype=wp.int32), radii: wp.array(dtype=wp.vec3),
+def sphere_lubrication(grid: CellGrid, walls: WallGeometry, body_replica: wp.array(dtype=wp.int32),
+                       shape: wp.array(dtype=wp.int32), radii: wp.array(dtype=wp.vec3),
                        position: wp.array(dtype=wp.vec3), velocity: wp.array(dtype=wp.vec3), count: int,
                        cutoff: float, viscosity: float, lub_force: wp.array(dtype=wp.vec3)):
-    """Eq. 18 on each sphere from every other sphere and from the walls (one thread a body)."""
+    """Eq. 18 on each sphere from every other sphere of its replica and from the walls (one thread a body)."""
     k = wp.tid()
     force = wp.vec3(0.0)
     if shape[k] == SHAPE_SPHERE:
@@ -49,7 +50,7 @@ def sphere_lubrication(grid: CellGrid, walls: WallGeometry, shape: wp.array(dtyp
         vk = velocity[k]
         ak = radii[k][0]
         for j in range(count):
-            if j == k or shape[j] != SHAPE_SPHERE:
+            if j == k or shape[j] != SHAPE_SPHERE or body_replica[j] != body_replica[k]:
                 continue
             sep = separation(grid, position[j], xk)
             dist = wp.length(sep)
@@ -72,7 +73,8 @@ def sphere_lubrication(grid: CellGrid, walls: WallGeometry, shape: wp.array(dtyp
 
 
 @wp.kernel
-def marker_lubrication(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+def marker_lubrication(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
+                       v: wp.array(dtype=wp.vec3),
                        kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32), first_bce: int,
                        bce_body: wp.array(dtype=wp.int32), body_shape: wp.array(dtype=wp.int32),
                        surface_depth: wp.array(dtype=float), h: float, cutoff: float, viscosity: float,
@@ -89,9 +91,10 @@ def marker_lubrication(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(d
     di = surface_depth[i]
     coeff = 1.5 * wp.pi * viscosity * h * h
     force = wp.vec3(0.0)
-    home = cell_of(grid, xi)
+    cp = cell_position(grid, xi)
+    rep = replica[i]
     for s in range(grid.segments):
-        seg = stencil_segment(grid, home, s)
+        seg = stencil_segment(grid, cp, rep, s)
         for j in range(seg[0], seg[1]):
             kj = kind[j]
             if kj == BODY:
@@ -115,10 +118,10 @@ def marker_lubrication(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(d
 
 
 @wp.kernel
-def bodies_through_walls(walls: WallGeometry, kind: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
-                         surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
-                         flag: wp.array(dtype=float)):
-    """Sets flag[0] = 1 if the surface point of any BCE marker lies beyond a wall."""
+def bodies_through_walls(walls: WallGeometry, kind: wp.array(dtype=wp.int32), replica: wp.array(dtype=wp.int32),
+                         x: wp.array(dtype=wp.vec3), surface_normal: wp.array(dtype=wp.vec3),
+                         surface_depth: wp.array(dtype=float), flag: wp.array(dtype=float)):
+    """Sets flag[r] = 1 if the surface point of any BCE marker of replica r lies beyond a wall."""
     i = wp.tid()
     if kind[i] != BODY:
         return
@@ -131,4 +134,4 @@ def bodies_through_walls(walls: WallGeometry, kind: wp.array(dtype=wp.int32), x:
     if walls.kind == WALLS_PIPE:
         outside = p[1] * p[1] + p[2] * p[2] > walls.radius * walls.radius
     if outside:
-        flag[0] = 1.0
+        flag[replica[i]] = 1.0

@@ -1,12 +1,19 @@
 """Cell-list neighbour search with periodic minimum image (Warp functions and kernels only).
 
 Markers are binned into cubic cells and sorted by cell (x fastest). With cells at least
-1/``reach`` of the kernel support wide, a marker's neighbours lie in the (2 reach + 1)^3 cells
+1/``reach`` of the search radius wide, a marker's neighbours lie in the (2 reach + 1)^3 cells
 around its own, visited as (2 reach + 1)^2 rows along x: the cells of a row are consecutive in the
 sorted order, so a row is one contiguous index range, split in two only where it wraps across a
-periodic x face. Periodic axes wrap cell indices and separations (minimum image); wall-bounded
-axes clamp. A periodic axis must hold at least 2 reach + 1 cells so that the stencil's cells are
-distinct (SimulationConfig's 3-support minimum guarantees it).
+periodic x face. Each row is trimmed to the cells that come within the search radius of the
+marker itself (rows wholly beyond it are skipped): at reach 2 that visits 270 candidates per
+marker instead of 450 for 81 true neighbours on a cubic lattice with h = 1.4 dx. Periodic axes
+wrap cell indices and separations (minimum image); wall-bounded axes clamp. A periodic axis must
+hold at least 2 reach + 1 cells so that the stencil's cells are distinct (SimulationConfig's
+3-support minimum guarantees it).
+
+Replicas (independent runs advanced together, a batch) share the grid's geometry but not its
+cells: replica r's cells are the flat indices r * cells_per_replica + c, so a stencil never
+reaches another replica's markers.
 """
 
 from typing import Any
@@ -23,9 +30,10 @@ class CellGrid:
 
     origin: lower corner of the box [m]; extent: box size [m]; inv_cell: 1 / cell width [1/m];
     dims: cells per axis; periodic: 1 on periodic axes; reach: stencil half-width in cells;
-    segments: index ranges per stencil, 2 (2 reach + 1)^2; cell_start: for each flat cell index c,
-    the first sorted index of its markers, with one extra entry so that cell c's markers are
-    cell_start[c] .. cell_start[c + 1] - 1 (empty cells included).
+    segments: index ranges per stencil, 2 (2 reach + 1)^2; search_radius: the distance within
+    which neighbours are found [m]; cells_per_replica: dims[0] dims[1] dims[2]; cell_start: for each
+    flat cell index c (over all replicas), the first sorted index of its markers, with one extra
+    entry so that cell c's markers are cell_start[c] .. cell_start[c + 1] - 1 (empty cells included).
     """
 
     origin: wp.vec3
@@ -35,18 +43,30 @@ class CellGrid:
     periodic: wp.vec3i
     reach: int
     segments: int
+    search_radius: float
+    cells_per_replica: int
     cell_start: wp.array(dtype=wp.int32)
 
 
 @wp.func
-def cell_of(grid: CellGrid, x: wp.vec3) -> wp.vec3i:
-    """Cell coordinates of position x, clamped into the grid."""
-    s = wp.cw_mul(x - grid.origin, grid.inv_cell)
+def cell_position(grid: CellGrid, x: wp.vec3) -> wp.vec3:
+    """Position x in cell units from the grid's origin (cell k spans [k, k + 1) on each axis)."""
+    return wp.cw_mul(x - grid.origin, grid.inv_cell)
+
+
+@wp.func
+def _home_cell(s: wp.vec3, grid: CellGrid) -> wp.vec3i:
     return wp.vec3i(
         wp.clamp(int(wp.floor(s[0])), 0, grid.dims[0] - 1),
         wp.clamp(int(wp.floor(s[1])), 0, grid.dims[1] - 1),
         wp.clamp(int(wp.floor(s[2])), 0, grid.dims[2] - 1),
     )
+
+
+@wp.func
+def cell_of(grid: CellGrid, x: wp.vec3) -> wp.vec3i:
+    """Cell coordinates of position x, clamped into the grid."""
+    return _home_cell(cell_position(grid, x), grid)
 
 
 @wp.func
@@ -60,22 +80,44 @@ def _wrap_cell(c: int, n: int, periodic: int) -> int:
 
 
 @wp.func
-def stencil_segment(grid: CellGrid, c: wp.vec3i, s: int) -> wp.vec2i:
-    """Sorted index range [begin, end) of piece s % 2 of row s // 2 of the stencil around cell c.
+def _gap(offset: int, s: float, home: int, width: float) -> float:
+    """Distance along an axis from a point at cell coordinate s (home cell ``home``) to the cell
+    ``offset`` cells away [m]; zero for the home cell."""
+    if offset > 0:
+        return wp.max(float(home + offset) - s, 0.0) * width
+    if offset < 0:
+        return wp.max(s - float(home + offset + 1), 0.0) * width
+    return 0.0
 
-    Row k covers the cells (c.x - reach .. c.x + reach, c.y + dy, c.z + dz); it is empty if that
-    y or z lies outside a bounded axis, and its second piece is empty unless it wraps across x.
+
+@wp.func
+def stencil_segment(grid: CellGrid, s: wp.vec3, replica: int, k: int) -> wp.vec2i:
+    """Sorted index range [begin, end) of piece k % 2 of row k // 2 of the stencil of the marker at
+    cell coordinates s (``cell_position``) in ``replica``.
+
+    Row k covers the cells (c.x - reach .. c.x + reach, c.y + dy, c.z + dz) around the home cell
+    c, trimmed to those within the search radius of the marker; it is empty if no cell is, or if
+    its y or z lies outside a bounded axis. Its second piece is empty unless it wraps across x.
     """
+    c = _home_cell(s, grid)
     width = 2 * grid.reach + 1
-    row = s // 2
-    piece = s % 2
-    cy = _wrap_cell(c[1] + row % width - grid.reach, grid.dims[1], grid.periodic[1])
-    cz = _wrap_cell(c[2] + row // width - grid.reach, grid.dims[2], grid.periodic[2])
+    row = k // 2
+    piece = k % 2
+    dy = row % width - grid.reach
+    dz = row // width - grid.reach
+    gy = _gap(dy, s[1], c[1], 1.0 / grid.inv_cell[1])
+    gz = _gap(dz, s[2], c[2], 1.0 / grid.inv_cell[2])
+    room = grid.search_radius * grid.search_radius - gy * gy - gz * gz
+    if room < 0.0:
+        return wp.vec2i(0, 0)
+    cy = _wrap_cell(c[1] + dy, grid.dims[1], grid.periodic[1])
+    cz = _wrap_cell(c[2] + dz, grid.dims[2], grid.periodic[2])
     if cy < 0 or cz < 0:
         return wp.vec2i(0, 0)
+    half = wp.sqrt(room) * grid.inv_cell[0]
     nx = grid.dims[0]
-    lo = c[0] - grid.reach
-    hi = c[0] + grid.reach
+    lo = wp.max(int(wp.floor(s[0] - half)), c[0] - grid.reach)
+    hi = wp.min(int(wp.floor(s[0] + half)), c[0] + grid.reach)
     if grid.periodic[0] == 1 and lo < 0:
         if piece == 0:
             lo = lo + nx
@@ -93,7 +135,9 @@ def stencil_segment(grid: CellGrid, c: wp.vec3i, s: int) -> wp.vec2i:
     else:
         lo = wp.max(lo, 0)
         hi = wp.min(hi, nx - 1)
-    base = (cz * grid.dims[1] + cy) * nx
+    if hi < lo:
+        return wp.vec2i(0, 0)
+    base = replica * grid.cells_per_replica + (cz * grid.dims[1] + cy) * nx
     return wp.vec2i(grid.cell_start[base + lo], grid.cell_start[base + hi + 1])
 
 
@@ -130,12 +174,12 @@ def wrap_position(grid: CellGrid, x: wp.vec3) -> wp.vec3:
 
 
 @wp.kernel
-def compute_cell_keys(grid: CellGrid, x: wp.array(dtype=wp.vec3), keys: wp.array(dtype=wp.int32),
-                      order: wp.array(dtype=wp.int32)):
-    """Flat cell index of each marker, and the identity permutation to be sorted along with it."""
+def compute_cell_keys(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
+                      keys: wp.array(dtype=wp.int32), order: wp.array(dtype=wp.int32)):
+    """Flat cell index of each marker (its replica's cells), and the identity permutation to be sorted along with it."""
     i = wp.tid()
     c = cell_of(grid, x[i])
-    keys[i] = (c[2] * grid.dims[1] + c[1]) * grid.dims[0] + c[0]
+    keys[i] = replica[i] * grid.cells_per_replica + (c[2] * grid.dims[1] + c[1]) * grid.dims[0] + c[0]
     order[i] = i
 
 

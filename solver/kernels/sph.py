@@ -19,7 +19,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})
 
 from .boundaries import BodyGeometry, WallGeometry, distance_to_body, distance_to_wall
-from .neighbours import CellGrid, cell_of, separation, stencil_segment, wrap_position
+from .neighbours import CellGrid, cell_position, separation, stencil_segment, wrap_position
 
 FLUID = wp.constant(0)
 WALL = wp.constant(1)
@@ -102,7 +102,8 @@ def equation_of_state(kind: wp.array(dtype=wp.int32), rho: wp.array(dtype=float)
 
 
 @wp.kernel
-def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
+                         v: wp.array(dtype=wp.vec3),
                          rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                          boundary_accel: wp.array(dtype=wp.vec3), params: SPHParams,
                          pressure: wp.array(dtype=float), density: wp.array(dtype=float)):
@@ -119,9 +120,10 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array
     sum_w = float(0.0)
     sum_pw = float(0.0)
     sum_rxw = wp.vec3(0.0)
-    home = cell_of(grid, xi)
+    cp = cell_position(grid, xi)
+    rep = replica[i]
     for s in range(grid.segments):
-        seg = stencil_segment(grid, home, s)
+        seg = stencil_segment(grid, cp, rep, s)
         for j in range(seg[0], seg[1]):
             if kind[j] != FLUID:
                 continue
@@ -143,7 +145,8 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array
 
 
 @wp.kernel
-def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
+                    v: wp.array(dtype=wp.vec3),
                     rho: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                     params: SPHParams, transport_velocity: wp.array(dtype=wp.vec3)):
     """<v_a> = v_a + zeta sum_b m_b / rho_ab (v_b - v_a) W_ab (Eqs. 10-11) for each fluid marker.
@@ -158,9 +161,10 @@ def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtyp
     xi = x[i]
     rhoi = rho[i]
     dv = wp.vec3(0.0)
-    home = cell_of(grid, xi)
+    cp = cell_position(grid, xi)
+    rep = replica[i]
     for s in range(grid.segments):
-        seg = stencil_segment(grid, home, s)
+        seg = stencil_segment(grid, cp, rep, s)
         for j in range(seg[0], seg[1]):
             xij = separation(grid, xi, x[j])
             r2 = wp.dot(xij, xij)
@@ -171,7 +175,8 @@ def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtyp
 
 
 @wp.kernel
-def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
+def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
+                    rho: wp.array(dtype=float),
                     mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32), params: SPHParams,
                     rho_out: wp.array(dtype=float)):
     """Density re-initialisation, Eq. 9 normalised by Shepard: sum_b m_b W_ab / sum_b (m_b / rho_b) W_ab.
@@ -185,9 +190,10 @@ def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), rho: wp.array(dt
     xi = x[i]
     num = float(0.0)
     den = float(0.0)
-    home = cell_of(grid, xi)
+    cp = cell_position(grid, xi)
+    rep = replica[i]
     for s in range(grid.segments):
-        seg = stencil_segment(grid, home, s)
+        seg = stencil_segment(grid, cp, rep, s)
         for j in range(seg[0], seg[1]):
             xij = separation(grid, xi, x[j])
             r2 = wp.dot(xij, xij)
@@ -232,7 +238,8 @@ def pair_acceleration(xij: wp.vec3, r2: float, grad: wp.vec3, rho_i: float, p_ov
 
 
 @wp.kernel
-def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
+                v: wp.array(dtype=wp.vec3),
                 transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
                 pressure: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                 marker_id: wp.array(dtype=wp.int32), surface_normal: wp.array(dtype=wp.vec3),
@@ -255,9 +262,10 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp
     pi_over_rho2 = pressure[i] / (rhoi * rhoi)
     drho = float(0.0)
     acc = wp.vec3(0.0)
-    home = cell_of(grid, xi)
+    cp = cell_position(grid, xi)
+    rep = replica[i]
     for s in range(grid.segments):
-        seg = stencil_segment(grid, home, s)
+        seg = stencil_segment(grid, cp, rep, s)
         for j in range(seg[0], seg[1]):
             xij = separation(grid, xi, x[j])
             r2 = wp.dot(xij, xij)
@@ -281,16 +289,20 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp
 
 
 @wp.kernel
-def advance_fluid(grid: CellGrid, kind: wp.array(dtype=wp.int32), x0: wp.array(dtype=wp.vec3),
+def advance_fluid(grid: CellGrid, kind: wp.array(dtype=wp.int32), replica: wp.array(dtype=wp.int32),
+                  active: wp.array(dtype=wp.int32), x0: wp.array(dtype=wp.vec3),
                   v0: wp.array(dtype=wp.vec3), rho0: wp.array(dtype=float),
                   transport_velocity: wp.array(dtype=wp.vec3), dv_dt: wp.array(dtype=wp.vec3),
                   drho_dt: wp.array(dtype=float), dt: float,
                   x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float)):
     """One explicit stage from the step's start state: y = y0 + dt * rate (Eq. 8 with XSPH velocities).
 
-    Wall markers translate with their prescribed velocity (a sliding wall slides).
+    Wall markers translate with their prescribed velocity (a sliding wall slides). The markers of a
+    replica that is no longer active (it failed) stay as they are.
     """
     i = wp.tid()
+    if active[replica[i]] == 0:
+        return
     if kind[i] == WALL:
         x[i] = wrap_position(grid, x0[i] + v[i] * dt)
     if kind[i] != FLUID:
@@ -301,25 +313,27 @@ def advance_fluid(grid: CellGrid, kind: wp.array(dtype=wp.int32), x0: wp.array(d
 
 
 @wp.kernel
-def fluid_health(kind: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
-                 dv_dt: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), grid: CellGrid, rho_ref: float,
-                 stats: wp.array(dtype=float)):
-    """Reduces over fluid markers: [max |v|, max |dv/dt|, max |rho/rho0 - 1|, non-finite flag, escaped flag]."""
+def fluid_health(kind: wp.array(dtype=wp.int32), replica: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
+                 v: wp.array(dtype=wp.vec3), dv_dt: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
+                 grid: CellGrid, rho_ref: float, stats: wp.array2d(dtype=float)):
+    """Reduces over each replica's fluid markers into its row of ``stats``:
+    [max |v|, max |dv/dt|, max |rho/rho0 - 1|, non-finite flag, escaped flag]."""
     i = wp.tid()
     if kind[i] != FLUID:
         return
+    r = replica[i]
     xi = x[i]
     vi = v[i]
     ai = dv_dt[i]
     ri = rho[i]
     finite = wp.isfinite(xi) and wp.isfinite(vi) and wp.isfinite(ai) and wp.isfinite(ri)
     if not finite:
-        stats[3] = 1.0
+        stats[r, 3] = 1.0
         return
-    wp.atomic_max(stats, 0, wp.length(vi))
-    wp.atomic_max(stats, 1, wp.length(ai))
-    wp.atomic_max(stats, 2, wp.abs(ri / rho_ref - 1.0))
+    wp.atomic_max(stats, r, 0, wp.length(vi))
+    wp.atomic_max(stats, r, 1, wp.length(ai))
+    wp.atomic_max(stats, r, 2, wp.abs(ri / rho_ref - 1.0))
     rel = xi - grid.origin
     for k in range(3):
         if grid.periodic[k] == 0 and (rel[k] < 0.0 or rel[k] > grid.extent[k]):
-            stats[4] = 1.0
+            stats[r, 4] = 1.0

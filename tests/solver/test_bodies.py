@@ -37,8 +37,8 @@ def test_torque_free_body_conserves_energy_and_angular_momentum(device):
     dt = 2e-4
     for _ in range(5000):  # t = 1 s, |w| = 50 rad/s: about 8 turns of the spin
         b.save_start()
-        b.advance(0.5 * dt)
-        b.advance(dt)
+        b.advance(0.5 * dt, sim.active)
+        b.advance(dt, sim.active)
     e1, l1 = invariants()
     assert e1 == pytest.approx(e0, rel=1e-4)
     np.testing.assert_allclose(l1, l0, rtol=0, atol=1e-4 * np.linalg.norm(l0))
@@ -92,7 +92,7 @@ def _lubrication_forces(config, device):
     sim = Simulation(config, device=device)
     b = sim.bodies
     wp.launch(lk.sphere_lubrication, dim=b.count, device=sim.device,
-              inputs=[sim.cells.grid, b.walls, b.shape, b.radii, b.position, b.velocity, b.count,
+              inputs=[sim.cells.grid, b.walls, b.replica, b.shape, b.radii, b.position, b.velocity, b.count,
                       config.lubrication_range, config.fluid.viscosity, b.lub_force])
     return b.lub_force.numpy().astype(float)
 

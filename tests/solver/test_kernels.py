@@ -72,3 +72,55 @@ def test_tait_equation_of_state(config, device):
     c2 = config.sound_speed**2
     np.testing.assert_allclose(p, c2 * config.fluid.density / 7 * ((rho / config.fluid.density) ** 7 - 1), rtol=1e-4, atol=1e-9)
     np.testing.assert_allclose(rho_back, rho, rtol=1e-6)
+
+
+def _all_pairs_rates(sim) -> tuple[np.ndarray, np.ndarray]:
+    """drho/dt and dv/dt of every marker from Eqs. 4-6 and 10-11 summed over all pairs in float64
+    (no cells, no stencil): the unoptimised reference for the cell-list kernels."""
+    s, cfg = sim.state(), sim.config
+    p = sph_params(cfg)
+    x, v, rho, m = (s[k].astype(np.float64) for k in ("x", "v", "rho", "mass"))
+    pressure = cfg.sound_speed**2 * cfg.fluid.density / p.gamma * ((rho / p.rho0) ** p.gamma - 1) + p.background_pressure
+    d = x[:, None, :] - x[None, :, :]
+    d -= np.asarray(cfg.domain.size) * np.round(d / np.asarray(cfg.domain.size))
+    r = np.linalg.norm(d, axis=2)
+    q = r / p.h
+    w = np.where(q < 2, (2 - q).clip(0) ** 3 - np.where(q < 1, 4 * (1 - q).clip(0) ** 3, 0), 0) * p.kernel_norm
+    dw = np.where(q < 2, -3 * (2 - q).clip(0) ** 2 + np.where(q < 1, 12 * (1 - q).clip(0) ** 2, 0), 0) * p.kernel_norm
+    np.fill_diagonal(r, 1.0)
+    grad = d * (dw / (p.h * r))[..., None]
+    np.fill_diagonal(w, 0.0)
+    rho_bar = 0.5 * (rho[:, None] + rho[None, :])
+    t = v + p.xsph * np.einsum("ij,ijk->ik", m[None, :] / rho_bar * w, v[None, :, :] - v[:, None, :])
+    dt_ab = t[:, None, :] - t[None, :, :]
+    drho = rho * np.einsum("j,ijk,ijk->i", m / rho, dt_ab, grad)
+    viscous = m[None, :] * 2 * p.viscosity * np.einsum("ijk,ijk->ij", d, grad) / (rho_bar**2 * (r**2 + p.eps_h2))
+    vab = v[:, None, :] - v[None, :, :]
+    pressure_term = m[None, :] * (pressure[:, None] / rho[:, None] ** 2 + pressure[None, :] / rho[None, :] ** 2)
+    dv = np.einsum("ij,ijk->ik", viscous, vab) - np.einsum("ij,ijk->ik", pressure_term, grad)
+    return drho, dv + np.asarray(cfg.body_force)
+
+
+@pytest.mark.parametrize("reach", [1, 2, 3])
+def test_cell_list_rates_match_all_pairs_to_float32_roundoff(reach, device):
+    """The optimised rates (cell-sorted markers, trimmed stencils, pressure once per marker) equal
+    a float64 all-pairs sum of the same equations to float32 round-off, for a jittered periodic
+    box with random velocities and densities."""
+    from solver import BoxDomain, FluidConfig, Simulation, TimeConfig
+
+    dx = 1e-4
+    config = SimulationConfig(domain=BoxDomain(size=(9 * dx, 10 * dx, 11 * dx)), spacing=dx, jitter=0.2, seed=5,
+                              fluid=FluidConfig(reference_velocity=1e-2), body_force=(0.1, 0.0, 0.0),
+                              time=TimeConfig(end_time=1e-3, sample_interval=1e-3))
+    sim = Simulation(config, device=device, neighbour_reach=reach)
+    rng = np.random.default_rng(1)
+    sim.set_fluid_velocities(rng.normal(0, 1e-2, (sim.fluid_count, 3)))
+    sim.markers.rho.assign((sim.markers.rho.numpy() * (1 + rng.uniform(-0.01, 0.01, sim.marker_count))).astype(np.float32))
+    sim.integrator.sort()
+    sim.integrator.evaluate_rates()
+    ids = sim.markers.marker_id.numpy()
+    drho, dv = np.empty(sim.marker_count), np.empty((sim.marker_count, 3))
+    drho[ids], dv[ids] = sim.markers.drho_dt.numpy(), sim.markers.dv_dt.numpy()
+    drho_ref, dv_ref = _all_pairs_rates(sim)
+    np.testing.assert_allclose(drho, drho_ref, rtol=0, atol=5e-6 * np.abs(drho_ref).max())
+    np.testing.assert_allclose(dv, dv_ref, rtol=0, atol=5e-6 * np.abs(dv_ref).max())

@@ -1,44 +1,67 @@
-"""The cell list finds exactly the brute-force neighbour sets, across periodic faces and at negative coordinates."""
+"""The cell list finds exactly the brute-force neighbour sets, across periodic faces, at negative
+coordinates and within each replica of a batch; the trimmed stencil visits fewer candidates."""
 
 import numpy as np
 import pytest
 import warp as wp
 
-from solver.kernels.neighbours import CellGrid, cell_of, separation, stencil_segment
+from solver.kernels.neighbours import CellGrid, cell_position, separation, stencil_segment
 from solver.neighbours import CellList
 
 MAX_NEIGHBOURS = 256
 
 
 @wp.kernel
-def _neighbour_lists(grid: CellGrid, x: wp.array(dtype=wp.vec3), radius: float, ids: wp.array(dtype=wp.int32),
-                     lists: wp.array2d(dtype=wp.int32), counts: wp.array(dtype=wp.int32)):
+def _neighbour_lists(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32), radius: float,
+                     ids: wp.array(dtype=wp.int32), lists: wp.array2d(dtype=wp.int32), counts: wp.array(dtype=wp.int32),
+                     candidates: wp.array(dtype=wp.int32)):
     i = wp.tid()
-    home = cell_of(grid, x[i])
+    cp = cell_position(grid, x[i])
     n = int(0)
+    visited = int(0)
     for s in range(grid.segments):
-        seg = stencil_segment(grid, home, s)
+        seg = stencil_segment(grid, cp, replica[i], s)
+        visited += seg[1] - seg[0]
         for j in range(seg[0], seg[1]):
             if j != i and wp.length(separation(grid, x[i], x[j])) < radius:
                 if n < MAX_NEIGHBOURS:
                     lists[i, n] = ids[j]
                 n += 1
     counts[i] = n
+    candidates[i] = visited
 
 
-def _brute_force(points, origin, extent, periodic, radius):
+def _search(points, replica, origin, extent, periodic, radius, reach, device):
+    """Neighbour lists (indices into points), neighbour counts and candidates visited, per point."""
+    n = len(points)
+    cells = CellList(origin, extent, periodic, radius, n, device, reach=reach, replicas=int(replica.max()) + 1)
+    x = wp.array(points.astype(np.float32), dtype=wp.vec3, device=device)
+    order = cells.build(x, wp.array(replica, dtype=wp.int32, device=device)).numpy()
+    xs = wp.array(points[order].astype(np.float32), dtype=wp.vec3, device=device)
+    lists = wp.full((n, MAX_NEIGHBOURS), -1, dtype=wp.int32, device=device)
+    counts = wp.zeros(n, dtype=wp.int32, device=device)
+    candidates = wp.zeros(n, dtype=wp.int32, device=device)
+    wp.launch(_neighbour_lists, dim=n, device=device, inputs=[
+        cells.grid, xs, wp.array(replica[order], dtype=wp.int32, device=device), radius,
+        wp.array(order, dtype=wp.int32, device=device), lists, counts, candidates])
+    return order, lists.numpy(), counts.numpy(), candidates.numpy()
+
+
+def _brute_force(points, replica, extent, periodic, radius):
     d = points[:, None, :] - points[None, :, :]
     for k in range(3):
         if periodic[k]:
             d[..., k] -= extent[k] * np.round(d[..., k] / extent[k])
     dist = np.linalg.norm(d, axis=2)
     np.fill_diagonal(dist, np.inf)
+    dist[replica[:, None] != replica[None, :]] = np.inf
     return [set(np.nonzero(row < radius)[0]) for row in dist]
 
 
+@pytest.mark.parametrize("replicas", [1, 3])
 @pytest.mark.parametrize("reach", [1, 2])
 @pytest.mark.parametrize("periodic", [(True, False, False), (True, False, True), (True, True, True)])
-def test_neighbour_sets_match_brute_force(periodic, reach, device):
+def test_neighbour_sets_match_brute_force(periodic, reach, replicas, device):
     rng = np.random.default_rng(7)
     radius = 0.3
     origin = np.array([-1.3, -0.9, -2.0])       # negative coordinates on every axis
@@ -47,16 +70,9 @@ def test_neighbour_sets_match_brute_force(periodic, reach, device):
     points = origin + rng.uniform(0, 1, (n, 3)) * extent
     points[:60, 0] = origin[0] + rng.choice([1e-6, extent[0] - 1e-6], 60)   # hugging the periodic faces
     points[60:120, 2] = origin[2] + rng.choice([1e-6, extent[2] - 1e-6], 60)
-    cells = CellList(origin, extent, periodic, radius, n, device, reach=reach)
-    x = wp.array(points.astype(np.float32), dtype=wp.vec3, device=device)
-    order = cells.build(x).numpy()
-    xs = wp.array(points[order].astype(np.float32), dtype=wp.vec3, device=device)
-    lists = wp.full((n, MAX_NEIGHBOURS), -1, dtype=wp.int32, device=device)
-    counts = wp.zeros(n, dtype=wp.int32, device=device)
-    wp.launch(_neighbour_lists, dim=n, inputs=[cells.grid, xs, radius, wp.array(order, dtype=wp.int32, device=device),
-                                               lists, counts], device=device)
-    counts, lists = counts.numpy(), lists.numpy()
-    expected = _brute_force(points.astype(np.float32).astype(np.float64), origin, extent, periodic, radius)
+    replica = rng.integers(0, replicas, n).astype(np.int32)
+    order, lists, counts, _ = _search(points, replica, origin, extent, periodic, radius, reach, device)
+    expected = _brute_force(points.astype(np.float32).astype(np.float64), replica, extent, periodic, radius)
     assert counts.max() < MAX_NEIGHBOURS
     crossing = 0
     for k, i in enumerate(order):
@@ -65,6 +81,20 @@ def test_neighbour_sets_match_brute_force(periodic, reach, device):
         assert found == expected[i], f"marker {i}: cell list and brute force differ"
         crossing += any(abs(points[i, 0] - points[j, 0]) > radius for j in found)
     assert crossing > 0, "the test must exercise pairs across the periodic x faces"
+
+
+def test_trimmed_stencil_visits_fewer_candidates(device):
+    """On a cubic lattice with the solver's search radius (1.05 x 2.8 dx) and reach 2, the rows
+    trimmed to the search sphere visit about 270 candidates per marker for 92 neighbours; the
+    whole 5 x 5 x 5 cell block would hold about 450."""
+    dx, n = 1.0, 16
+    axis = (np.arange(n) + 0.5) * dx
+    points = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    radius = 1.05 * 2.8 * dx
+    _, _, counts, candidates = _search(points, np.zeros(len(points), dtype=np.int32), np.zeros(3),
+                                       np.full(3, n * dx), (True, True, True), radius, 2, device)
+    assert np.mean(counts) == 92       # lattice sites within 2.94 dx, the marker itself left out
+    assert 240 < np.mean(candidates) < 300
 
 
 @pytest.mark.parametrize("reach, dims", [(1, (3, 3, 6)), (2, (6, 6, 13))])
