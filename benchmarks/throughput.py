@@ -1,13 +1,23 @@
-"""Marker-evaluations per second of the full solver step, for periodic pipes of growing size.
+"""Marker-evaluations per second of the full solver step: large runs, a batch of small replicas,
+and the Segre-Silberberg channel of the paper's Table 3.
 
 A marker-evaluation is one marker's share of one rate (force) evaluation; a midpoint RK2 step
 holds two, and the rate counts the whole step: neighbour binning and sort, density
-re-initialisation, boundary extrapolation, XSPH, continuity and momentum, integration and the
-periodic health checks. Each case runs in a fresh process so its GPU memory high-water mark is
-its own. Prints a table and writes JSON.
+re-initialisation, boundary extrapolation, XSPH, continuity and momentum, bodies, integration and
+the periodic health checks. Cases:
+
+- ``pipe:N``: one periodic pipe of about N markers (Table 3 fluid, Re = 60), no bodies; the
+  largest also gets a breakdown of the step by phase;
+- ``batch:RxN``: R replicas of the ``pipe:N`` run in one BatchedSimulation;
+- ``segre_silberberg``: Table 3's pipe (R = 5.6 mm, a = 0.4 mm, Re = 60, 3 markers per sphere
+  radius) with 8 free spheres at 0.1 % volume fraction (periodic length 21.8 mm), reported also as
+  simulated seconds per GPU-hour and the GPU-hours of the paper's ensemble of 192 runs of 14 s.
+
+Each case runs in a fresh process so that its GPU memory high-water mark is its own. Prints a
+table and writes JSON.
 
     python benchmarks/throughput.py --device cuda:0 --out results.json
-    python benchmarks/throughput.py --device cpu --sizes 2e4 --steps 5      # a smoke run here
+    python benchmarks/throughput.py --device cpu --cases pipe:2e4,batch:2x1e4 --steps 5   # a smoke run here
 """
 
 from __future__ import annotations
@@ -19,10 +29,14 @@ import subprocess
 import sys
 import time
 
+DEFAULT_CASES = "pipe:3e4,pipe:1e6,pipe:4e6,batch:64x3e4,segre_silberberg"
+#: The paper's Segre-Silberberg ensemble (section 3.4): runs and simulated time of each [s].
+PAPER_RUNS, PAPER_END_TIME = 192, 14.0
+
 
 def pipe_config(target_markers: float):
     """A periodic pipe of about ``target_markers`` markers: the paper's Table 3 fluid at Re = 60,
-    24 to 60 markers across the radius, length chosen to reach the target."""
+    10 to 60 markers across the radius, length chosen to reach the target."""
     from solver import FluidConfig, PipeDomain, SimulationConfig, TimeConfig, body_force_for_reynolds
 
     fluid = FluidConfig(density=1180.0, viscosity=0.05)
@@ -34,73 +48,163 @@ def pipe_config(target_markers: float):
     domain = PipeDomain(radius=radius, length=slices * dx)
     return SimulationConfig(
         domain=domain, fluid=fluid, spacing=dx, body_force=body_force_for_reynolds(domain, fluid, 60.0),
-        time=TimeConfig(end_time=1.0, sample_interval=1.0),
+        initial_velocity="steady", time=TimeConfig(end_time=1.0, sample_interval=1.0),
     )
 
 
-def run_case(size: float, steps: int, device: str, reach: int) -> dict:
+def segre_silberberg_config(spheres: int = 8, volume_fraction: float = 1e-3, seed: int = 1):
+    """Table 3's pipe with ``spheres`` free neutrally buoyant spheres at random, non-overlapping,
+    at least a radius off the wall; the periodic length holds them at ``volume_fraction``."""
+    import numpy as np
+
+    from solver import BodyConfig, FluidConfig, PipeDomain, SimulationConfig, TimeConfig, body_force_for_reynolds
+
+    radius, a = 5.6e-3, 0.4e-3
+    dx = a / 3
+    fluid = FluidConfig(density=1180.0, viscosity=0.05)
+    length = spheres * (4 / 3) * math.pi * a**3 / (volume_fraction * math.pi * radius**2)
+    length = round(length / dx) * dx
+    domain = PipeDomain(radius=radius, length=length)
+    rng = np.random.default_rng(seed)
+    centres: list[np.ndarray] = []
+    while len(centres) < spheres:
+        r, theta = radius * math.sqrt(rng.uniform(0, 0.8)), rng.uniform(0, 2 * math.pi)
+        c = np.array([rng.uniform(0, length), r * math.cos(theta), r * math.sin(theta)])
+        gaps = [np.linalg.norm(np.r_[(c[0] - o[0] + length / 2) % length - length / 2, c[1:] - o[1:]]) for o in centres]
+        if all(g > 3 * a for g in gaps):
+            centres.append(c)
+    return SimulationConfig(
+        domain=domain, fluid=fluid, spacing=dx, body_force=body_force_for_reynolds(domain, fluid, 60.0),
+        initial_velocity="steady", time=TimeConfig(end_time=PAPER_END_TIME, sample_interval=0.1),
+        bodies=tuple(BodyConfig.sphere(a, tuple(float(v) for v in c)) for c in centres),
+    )
+
+
+def configs_of(case: str) -> list:
+    kind, _, arg = case.partition(":")
+    if kind == "pipe":
+        return [pipe_config(float(arg))]
+    if kind == "batch":
+        replicas, size = arg.split("x")
+        return [pipe_config(float(size))] * int(replicas)
+    if kind == "segre_silberberg":
+        return [segre_silberberg_config()]
+    raise ValueError(f"unknown case {case!r}: pipe:N, batch:RxN or segre_silberberg")
+
+
+def _timed(device, repeats: int, action) -> float:
+    """Mean wall time of ``action`` over ``repeats`` calls [ms], the device synchronised."""
     import warp as wp
 
-    from solver import Simulation
+    wp.synchronize_device(device)
+    start = time.perf_counter()
+    for _ in range(repeats):
+        action()
+    wp.synchronize_device(device)
+    return 1e3 * (time.perf_counter() - start) / repeats
+
+
+def phases(sim, repeats: int = 20) -> dict:
+    """The step's parts, each timed alone [ms]: once per step (sort, density re-initialisation
+    amortised over its interval) or per stage (two of them a step)."""
+    integ, dev = sim.integrator, sim.device
+    dt = sim.dt
+    out = {
+        "sort (per step)": _timed(dev, repeats, integ.sort),
+        "boundary extrapolation (per stage)": _timed(dev, repeats, integ._boundary_conditions),
+        "rates: boundary + XSPH + continuity/momentum (per stage)": _timed(dev, repeats, integ.evaluate_rates),
+        "advance (per stage)": _timed(dev, repeats, lambda: integ._advance(0.0)),
+        "density re-initialisation (per step, amortised)":
+            _timed(dev, repeats, integ.reinitialise_density) / sim.config.time.density_reinit_interval,
+        "health check (per step, amortised)": _timed(dev, repeats, sim.check_health) / sim.config.time.control_interval,
+    }
+    if sim.bodies:
+        out["body loads (per stage)"] = _timed(dev, repeats, lambda: sim.bodies.compute_loads(
+            sim.markers, sim.cells.grid, integ.params))
+    sim.dt = dt
+    return out
+
+
+def run_case(case: str, steps: int, device: str) -> dict:
+    import warp as wp
+
+    from solver import BatchedSimulation
     from solver.integrator import EVALUATIONS_PER_STEP
 
-    config = pipe_config(size)
+    configs = configs_of(case)
     wp.init()
     cuda = wp.get_device(device).is_cuda
     before = wp.get_mempool_used_mem_current(device) if cuda else 0
-    sim = Simulation(config, device=device, neighbour_reach=reach)
-    for _ in range(config.time.control_interval):  # compile, warm up, first health check
+    sim = BatchedSimulation(configs, device=device)
+    for _ in range(sim.config.time.control_interval):  # compile, warm up, first health check
         sim.step()
     wp.synchronize_device(device)
     start = time.perf_counter()
+    t0 = sim.time
     for _ in range(steps):
         sim.step()
     wp.synchronize_device(device)
     wall = time.perf_counter() - start
     peak = wp.get_mempool_used_mem_high(device) - before if cuda else None
     n = sim.marker_count
-    return {
-        "markers": n, "fluid_markers": sim.fluid_count, "reach": reach, "steps": steps,
-        "wall_s": wall, "ms_per_step": 1e3 * wall / steps,
-        "marker_evaluations_per_s": n * EVALUATIONS_PER_STEP * steps / wall,
-        "gpu_bytes_per_marker": peak / n if peak is not None else None,
-        "device": device, "device_name": wp.get_device(device).name,
+    result = {
+        "case": case, "markers": n, "replicas": sim.replica_count, "markers_per_replica": n // sim.replica_count,
+        "bodies": sim.bodies.count if sim.bodies else 0, "steps": steps, "wall_s": wall,
+        "ms_per_step": 1e3 * wall / steps, "marker_evaluations_per_s": n * EVALUATIONS_PER_STEP * steps / wall,
+        "gpu_bytes_per_marker": peak / n if peak is not None else None, "time_step_s": (sim.time - t0) / steps,
+        "device": device, "device_name": wp.get_device(device).name, "warp_version": wp.__version__,
     }
+    if case == "segre_silberberg":
+        per_hour = (sim.time - t0) / wall * 3600.0
+        result.update(simulated_seconds_per_gpu_hour=per_hour,
+                      paper_ensemble_gpu_hours=PAPER_RUNS * PAPER_END_TIME / per_hour,
+                      spacing_m=sim.config.spacing, length_m=sim.config.domain.length)
+    if case == "pipe:1e6":
+        result["phases_ms"] = phases(sim)
+    return result
+
+
+def _line(r: dict) -> str:
+    mem = f"{r['gpu_bytes_per_marker']:.0f}" if r["gpu_bytes_per_marker"] is not None else "-"
+    text = (f"{r['case']:<18} {r['markers']:>9} markers {r['replicas']:>3} repl  {r['ms_per_step']:8.2f} ms/step  "
+            f"{r['marker_evaluations_per_s']:.3e} marker-evals/s  {mem:>4} B/marker  {r['device_name']}")
+    if "simulated_seconds_per_gpu_hour" in r:
+        text += (f"\n{'':<18} {r['simulated_seconds_per_gpu_hour']:.3g} simulated s per GPU-hour; "
+                 f"{PAPER_RUNS} runs of {PAPER_END_TIME:g} s: {r['paper_ensemble_gpu_hours']:.0f} GPU-hours")
+    for name, ms in r.get("phases_ms", {}).items():
+        text += f"\n{'':<18}   {ms:8.3f} ms  {name}"
+    return text
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--device", default="cuda:0")
-    parser.add_argument("--sizes", default="1e5,1e6,4e6", help="comma-separated target marker counts")
-    parser.add_argument("--reach", default="1,2", help="comma-separated neighbour reaches to compare")
+    parser.add_argument("--cases", default=DEFAULT_CASES, help=f"comma-separated cases (default {DEFAULT_CASES})")
     parser.add_argument("--steps", type=int, default=0, help="timed steps per case (default: about 2e8 marker-steps)")
     parser.add_argument("--out", default=None, help="JSON file for the results")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
     if args.case:  # child process: one case, JSON on the last line of stdout
-        size, reach, steps = args.case.split(":")
-        print(json.dumps(run_case(float(size), int(steps), args.device, int(reach))))
+        case, steps = args.case.rsplit("@", 1)
+        print(json.dumps(run_case(case, int(steps), args.device)))
         return 0
 
     results = []
-    for size in (float(s) for s in args.sizes.split(",")):
-        steps = args.steps or max(10, min(500, round(2e8 / size)))
-        for reach in (int(r) for r in args.reach.split(",")):
-            cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{size}:{reach}:{steps}"]
-            done = subprocess.run(cmd, capture_output=True, text=True)
-            if done.returncode != 0:
-                print(done.stderr[-2000:], file=sys.stderr)
-                return done.returncode
-            results.append(json.loads(done.stdout.strip().splitlines()[-1]))
-            r = results[-1]
-            mem = f"{r['gpu_bytes_per_marker']:.0f}" if r["gpu_bytes_per_marker"] is not None else "-"
-            print(f"{r['markers']:>9} markers  reach {reach}  {r['ms_per_step']:8.2f} ms/step  "
-                  f"{r['marker_evaluations_per_s']:.3e} marker-evaluations/s  {mem} B/marker  {r['device_name']}",
-                  flush=True)
+    for case in args.cases.split(","):
+        replicas = len(configs_of(case))
+        size = float(case.partition(":")[2].split("x")[-1]) if ":" in case else 9e5
+        steps = args.steps or max(10, min(500, round(2e8 / (size * replicas))))
+        cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{case}@{steps}"]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            print(done.stderr[-3000:], file=sys.stderr)
+            return done.returncode
+        results.append(json.loads(done.stdout.strip().splitlines()[-1]))
+        print(_line(results[-1]), flush=True)
     if args.out:
         with open(args.out, "w") as f:
-            json.dump({"benchmark": "throughput", "case": "periodic pipe, Table 3 fluid, Re = 60", "results": results}, f, indent=2)
+            json.dump({"benchmark": "throughput", "cases": args.cases, "results": results}, f, indent=2)
     return 0
 
 

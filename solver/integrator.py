@@ -37,7 +37,6 @@ class Integrator:
         self.device = device
         self.bodies = bodies
         self.body_geometry = bodies.geometry if bodies else empty_body_geometry(device)
-        self._rho_new = wp.empty_like(markers.rho)
 
     def _launch(self, kernel, inputs):
         wp.launch(kernel, dim=self.m.count, inputs=inputs, device=self.device)
@@ -61,8 +60,9 @@ class Integrator:
         """Density of the fluid from the Shepard-normalised summation (Eq. 9)."""
         m, g, p = self.m, self.cells.grid, self.params
         self._boundary_conditions()
-        self._launch(sph.shepard_density, [g, m.x, m.replica, m.rho, m.mass, m.kind, p, self._rho_new])
-        wp.copy(m.rho, self._rho_new)
+        rho_new = m.scratch[wp.float32]
+        self._launch(sph.shepard_density, [g, m.x, m.replica, m.rho, m.mass, m.kind, p, rho_new])
+        wp.copy(m.rho, rho_new)
 
     def _advance(self, dt: float) -> None:
         m = self.m

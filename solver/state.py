@@ -24,6 +24,9 @@ class DeviceMarkers:
     surface) [m]: the persistent state, kept sorted by cell. pressure [Pa], boundary_accel
     [m/s^2] and a BCE marker's boundary_omega (its body's angular velocity) [rad/s] are set for every force evaluation; x0, v0, rho0 hold the state at the
     start of the step; transport_velocity (XSPH, Eq. 10), drho_dt, dv_dt are the stage's rates.
+    scratch: one spare array per element type (vec3, float, int32) for reordering and for kernels
+    that must not write their input in place (one each rather than one per field: 40 bytes a marker
+    less, at the cost of a copy per field and sort).
     """
 
     x: wp.array
@@ -69,7 +72,7 @@ class DeviceMarkers:
             surface_normal=vec(m.normals),
             surface_depth=wp.array(m.depths.astype(np.float32), dtype=float, device=device),
         )
-        scratch = {name: wp.empty_like(state[name]) for name in SORTED_FIELDS}
+        scratch = {dtype: wp.empty(n, dtype=dtype, device=device) for dtype in (wp.vec3, wp.float32, wp.int32)}
         return cls(
             **state,
             pressure=zeros(float),
@@ -89,12 +92,12 @@ class DeviceMarkers:
         return self.x.shape[0]
 
     def reorder(self, order: wp.array) -> None:
-        """Applies the permutation ``order`` to every sorted field (double-buffered)."""
+        """Applies the permutation ``order`` to every sorted field, through the scratch of its type."""
         for name in SORTED_FIELDS:
-            src, dst = getattr(self, name), self.scratch[name]
-            wp.launch(gather, dim=self.count, inputs=[src, order, dst], device=src.device)
-            setattr(self, name, dst)
-            self.scratch[name] = src
+            field = getattr(self, name)
+            spare = self.scratch[field.dtype]
+            wp.launch(gather, dim=self.count, inputs=[field, order, spare], device=field.device)
+            wp.copy(field, spare)
 
     def to_numpy(self) -> dict[str, np.ndarray]:
         """Host copies of the persistent state and the pressure, in the initial marker order (by
