@@ -27,8 +27,9 @@ def _version(package: str) -> str:
 def provenance(campaign_dir, collection: xr.Dataset) -> dict:
     """Provenance of a report on ``campaign_dir``: file hash, run counts and ids, errors, versions, devices, hours.
 
-    Device-hours add up status.json ``wall_time`` of every run that has one (done or failed);
-    runs on a device named "cuda..." count as GPU-hours, the rest as CPU-hours.
+    Device-hours add up status.json ``wall_time`` of every run that has one (done or failed), a
+    batched run's share being its batch's wall time over ``batch_size``; runs on a device named
+    "cuda..." count as GPU-hours, the rest as CPU-hours.
     """
     campaign_dir = Path(campaign_dir)
     manifest = read_manifest(campaign_dir)
@@ -38,7 +39,8 @@ def provenance(campaign_dir, collection: xr.Dataset) -> dict:
     for status in states.values():
         wall = status.get("wall_time")
         if isinstance(wall, (int, float)):
-            hours["gpu" if str(status.get("device", "")).startswith("cuda") else "cpu"] += wall / 3600
+            share = wall / max(1, int(status.get("batch_size") or 1))
+            hours["gpu" if str(status.get("device", "")).startswith("cuda") else "cpu"] += share / 3600
     done = [rid for rid, s in states.items() if s.get("state") == "done" and s["has_result"]]
     run_versions = Counter(json.dumps(states[rid].get("versions"), sort_keys=True) for rid in done)
     return {

@@ -107,3 +107,18 @@ def test_user_reference_csv_is_compared_and_cited(tmp_path):
     assert [(c["group"], c["section_label"]) for c in compared] == [(60.0, "L = 0.69"), (800.0, "L = 0.69")]
     assert compared[0]["distance"] < 0.3 < compared[1]["distance"]   # Re 60 piles up at 0.6 as the curve does
     assert "My digitisation of S&amp;S 1962" in (out / "report.html").read_text()
+
+
+def test_batched_runs_share_their_batch_wall_time(tmp_path):
+    """A run of a batch of 4 reports the batch's wall time; it counts a quarter of it."""
+    import json
+
+    from reports.provenance import provenance
+    from analysis.collect import collect
+
+    campaign = pipe_sweep(tmp_path)
+    for status_file in (campaign / "runs").glob("*/status.json"):
+        status = json.loads(status_file.read_text())
+        status["batch_size"] = 4
+        status_file.write_text(json.dumps(status))
+    assert provenance(campaign, collect(campaign))["gpu_hours"] == pytest.approx(17.0 / 4)

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The paper's campaigns at their gpu scale on the GPU host, through the dask executor (one GPU
+# worker, runs packed into batches), then the run stores as runs.tgz under $OUT for `pinch collect`
+# and `pinch report` elsewhere. The campaigns run one after another until the time budget (first
+# argument, seconds) is spent; a campaign cut short resumes on the next call if runs/ is carried.
+#   bash benchmarks/gpu_campaigns_session.sh 500 poiseuille_transient cylinder_2d ...
+set -o pipefail
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
+out=${OUT:-out}; mkdir -p "$out"
+budget=$1; shift
+deadline=$((SECONDS + budget))
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$out/gpu.txt"
+for campaign in "$@"; do
+  left=$((deadline - SECONDS))
+  [ "$left" -gt 20 ] || { echo "$campaign: no time left" | tee -a "$out/campaigns.txt"; continue; }
+  start=$SECONDS
+  timeout "$left" python -m ensemble.cli run "campaigns/$campaign.toml" --scale gpu --executor dask --gpus 0 \
+    --root runs 2>&1 | grep -v "CUDA warning" | tail -6 | tee -a "$out/campaigns.txt"
+  echo "$campaign: exit ${PIPESTATUS[0]} after $((SECONDS - start)) s" | tee -a "$out/campaigns.txt"
+done
+for d in runs/*/; do python -m ensemble.cli status "$d" 2>&1 | tail -12; done > "$out/status.txt"
+tar -czf "$out/runs.tgz" runs
