@@ -86,18 +86,34 @@ def find_rate(rate: float | None = None, benchmark: Path | None = None, director
                        f"{directory}/; measure one with benchmarks/throughput.py)", at=lambda n: DEFAULT_RATE)
 
 
+class MarkerCounts:
+    """Exact marker counts, ``solver.geometry.build_markers(config).count``, each geometry counted once.
+
+    The count depends on neither the seed nor the jitter, except where bodies cut the jittered
+    fluid markers (a marker moved into a body is removed): then each config is counted itself.
+    """
+
+    def __init__(self):
+        self.counted: dict[str, int] = {}
+
+    def __call__(self, config) -> int:
+        from solver.geometry import build_markers
+
+        same = config if config.bodies and config.jitter > 0 else config.replace(seed=0, jitter=0.0)
+        key = same.to_json(sort_keys=True)
+        if key not in self.counted:
+            self.counted[key] = build_markers(config).count
+        return self.counted[key]
+
+
 def estimate(runs, rate: Rate) -> list[Cost]:
-    """The cost of each run; runs with the same geometry share one marker count."""
-    from solver.geometry import build_markers
+    """The cost of each run."""
     from solver.integrator import EVALUATIONS_PER_STEP
 
-    counted: dict[str, int] = {}
+    count = MarkerCounts()
     costs = []
     for run in runs:
-        key = run.config.replace(seed=0, jitter=0.0).to_json(sort_keys=True)
-        if key not in counted:
-            counted[key] = build_markers(run.config).count
-        markers = counted[key]
+        markers = count(run.config)
         n = steps(run.config)
         evaluations = float(markers) * EVALUATIONS_PER_STEP * n
         costs.append(Cost(run.id, markers, n, evaluations, evaluations / rate.at(markers) / 3600.0))

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from ensemble.cli import build_parser, main
-from ensemble.estimate import DEFAULT_RATE, estimate, find_rate, steps
+from ensemble.estimate import DEFAULT_RATE, MarkerCounts, estimate, find_rate, steps
 from ensemble.expand import expand
 from ensemble.progress import Progress
 from ensemble.schema import load_campaign
@@ -70,6 +70,49 @@ def test_estimate_counts_the_markers_and_steps_a_run_takes(tiny):
     assert cost.steps == pytest.approx(ds.attrs["steps"], rel=0.1)
     assert cost.evaluations == cost.markers * 2 * cost.steps
     assert cost.gpu_hours == pytest.approx(cost.evaluations / 1e6 / 3600)
+
+
+JITTERED_SPHERES = """
+[campaign]
+name = "jittered_spheres"
+replicas = 3
+seed = 7
+
+[base]
+domain = "pipe"
+radius = 1.0e-3
+reynolds = 5.0
+markers_per_body_radius = 2
+length_in_body_radii = 8
+jitter = 0.2
+
+[base.body]
+shape = "sphere"
+radius_ratio = 0.25
+
+[base.time]
+end_time = 0.01
+sample_interval = 0.005
+
+[placement]
+bodies = 1
+"""
+
+
+def test_marker_counts_are_exact_where_bodies_cut_the_jittered_markers(tmp_path):
+    """Jittered markers that land in a body are removed, so there the count depends on the seed."""
+    from solver.geometry import build_markers
+
+    path = tmp_path / "spheres.toml"
+    path.write_text(JITTERED_SPHERES)
+    runs = expand(load_campaign(path))
+    count = MarkerCounts()
+    exact = [build_markers(r.config).count for r in runs]
+    assert [count(r.config) for r in runs] == exact
+    assert len(set(exact)) > 1  # the seeds give different counts: no count may be shared between them
+    fluid_only = [r.config.replace(bodies=()) for r in runs]
+    assert [count(c) for c in fluid_only] == [build_markers(fluid_only[0]).count] * 3
+    assert len(count.counted) == len(runs) + 1  # fluid-only runs share one count
 
 
 def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, tmp_path, capsys, monkeypatch):
