@@ -1,14 +1,16 @@
 """Executors: where runs are computed. ``local`` in this process; ``dask`` on dask.distributed workers.
 
-Both take ``submit(run_id, config_json)`` and hand back finished tasks from ``wait(timeout)`` as
-``TaskResult`` objects; a run that fails comes back with its error, never as an exception.
+Both take batches of runs, ``submit_batch([(run_id, config_json), ...])``, computed together by one
+worker (``ensemble.task.run_batch``), and hand back the finished runs from ``wait(timeout)`` as
+``TaskResult`` objects, one per run; a run that fails comes back with its error, never as an
+exception. ``capacity()`` counts batches at once.
 
 The dask executor either starts a LocalCluster-like SpecCluster here (one single-threaded worker
 process per GPU, pinned through CUDA_VISIBLE_DEVICES so that it sees its GPU as cuda:0, and/or
 CPU-only workers) or connects to a scheduler someone already runs. Workers are spawned, fresh
 processes; this process never initialises CUDA. A worker that dies mid-run (killed, out of
-memory, a crashed driver) fails that attempt with dask's KilledWorker: the scheduler is told not
-to retry tasks itself, the manager's retry limit decides.
+memory, a crashed driver) fails that attempt of every run of its batch with dask's KilledWorker:
+the scheduler is told not to retry tasks itself, the manager's retry limit decides.
 """
 
 from __future__ import annotations
@@ -18,28 +20,30 @@ import uuid
 from collections import deque
 from typing import Callable
 
-from .task import DEVICE_VARIABLE, TaskResult, describe_error, run_task
+from .task import DEVICE_VARIABLE, TaskResult, describe_error, run_batch
+
+#: A batch of runs: (run id, config JSON) pairs.
+Batch = list[tuple[str, str]]
 
 
 class LocalExecutor:
-    """Runs one task at a time, in this process, on ``device`` (None: the first GPU if any, else the CPU)."""
+    """Runs one batch at a time, in this process, on ``device`` (None: the first GPU if any, else the CPU)."""
 
-    def __init__(self, device: str | None = None, task: Callable[..., TaskResult] = run_task):
+    def __init__(self, device: str | None = None, task: Callable[..., list[TaskResult]] = run_batch):
         self.device, self.task = device, task
-        self.queue: deque[tuple[str, str]] = deque()
+        self.queue: deque[Batch] = deque()
 
     def capacity(self) -> int:
         return 1
 
-    def submit(self, run_id: str, config_json: str) -> None:
-        self.queue.append((run_id, config_json))
+    def submit_batch(self, items: Batch) -> None:
+        self.queue.append(list(items))
 
     def wait(self, timeout: float) -> list[TaskResult]:
-        """Runs the next queued task to its end (``timeout`` does not apply in-process)."""
+        """Runs the next queued batch to its end (``timeout`` does not apply in-process)."""
         if not self.queue:
             return []
-        run_id, config_json = self.queue.popleft()
-        return [self.task(run_id, config_json, self.device)]
+        return self.task(self.queue.popleft(), self.device)
 
     def close(self) -> None:
         self.queue.clear()
@@ -68,15 +72,15 @@ def local_cluster(gpus: list[str], cpu_workers: int):
 
 
 class DaskExecutor:
-    """Runs tasks on dask.distributed workers: a local cluster (``gpus``, ``cpu_workers``) or ``scheduler``.
+    """Runs batches on dask.distributed workers: a local cluster (``gpus``, ``cpu_workers``) or ``scheduler``.
 
-    Each worker runs one task at a time; on a cluster someone else runs, start workers with
+    Each worker runs one batch at a time; on a cluster someone else runs, start workers with
     ``--nthreads 1`` and one GPU each (docs/cluster.md). Their device comes from $PINCH_DEVICE,
     else the first GPU they see, else the CPU.
     """
 
     def __init__(self, *, gpus: list[str] = (), cpu_workers: int = 0, scheduler: str | None = None,
-                 task: Callable[..., TaskResult] = run_task):
+                 task: Callable[..., list[TaskResult]] = run_batch):
         from distributed import Client
 
         self.task = task
@@ -85,15 +89,16 @@ class DaskExecutor:
         self.futures: dict = {}
 
     def capacity(self) -> int:
-        """Tasks the workers can run at once now (at least 1, so that a cluster still starting is waited for)."""
+        """Batches the workers can run at once now (at least 1, so that a cluster still starting is waited for)."""
         return max(1, sum(self.client.nthreads().values()))
 
-    def submit(self, run_id: str, config_json: str) -> None:
-        future = self.client.submit(self.task, run_id, config_json, key=f"pinch-{run_id}-{uuid.uuid4().hex[:8]}", pure=False)
-        self.futures[future] = run_id
+    def submit_batch(self, items: Batch) -> None:
+        run_ids = [run_id for run_id, _ in items]
+        key = f"pinch-{run_ids[0]}-x{len(run_ids)}-{uuid.uuid4().hex[:8]}"
+        self.futures[self.client.submit(self.task, list(items), key=key, pure=False)] = run_ids
 
     def wait(self, timeout: float) -> list[TaskResult]:
-        """The tasks that finish within ``timeout`` seconds (at least one, unless the time runs out)."""
+        """The runs of the batches that finish within ``timeout`` seconds (at least one batch, unless the time runs out)."""
         from distributed import wait
 
         if not self.futures:
@@ -104,11 +109,12 @@ class DaskExecutor:
             return []
         results = []
         for future in done:
-            run_id = self.futures.pop(future)
+            run_ids = self.futures.pop(future)
             try:
-                results.append(future.result())
-            except Exception as exc:  # noqa: BLE001 - a lost worker fails the attempt, not the campaign
-                results.append(TaskResult(run_id, error=f"worker lost: {describe_error(exc)}"))
+                results.extend(future.result())
+            except Exception as exc:  # noqa: BLE001 - a lost worker fails the batch's attempt, not the campaign
+                error = f"worker lost: {describe_error(exc)}"
+                results.extend(TaskResult(run_id, error=error) for run_id in run_ids)
         return results
 
     def close(self) -> None:

@@ -1,20 +1,24 @@
-"""Drives one campaign to completion: lock, store, resume, submit, retry, record, report progress.
+"""Drives one campaign to completion: lock, store, resume, batch, submit, retry, record, report progress.
 
 Resuming is the normal case: a run whose result.nc exists is done and never recomputed (its
 status is repaired from the result if the previous manager died between the two writes); a run
 left "running" by a manager that died, a pending run, and a failed run are run again. Within one
 ``pinch run`` a run gets ``1 + retries`` attempts; ``attempts`` in status.json counts them over
-every ``pinch run``. Results are written by this process only (workers return them), under a
-temporary name then renamed.
+every ``pinch run``. Runs are submitted in batches (ensemble.batching) of at most
+``batch_markers`` markers, as many batches in flight as the executor has capacity; a failed run
+goes back into the queue alone and joins a later batch of its key. Results are written by this
+process only (workers return them), under a temporary name then renamed.
 """
 
 from __future__ import annotations
 
 import sys
-from collections import Counter, deque
+from collections import Counter
 from dataclasses import dataclass
 from typing import Callable
 
+from .batching import run_queue
+from .estimate import MarkerCounts
 from .expand import Run, manifest
 from .lock import ManagerLock
 from .progress import Progress
@@ -52,6 +56,7 @@ def _repair(store: Store, run_id: str, status: RunStatus) -> None:
     status.device, status.device_name, status.host = a.get("device"), a.get("device_name"), a.get("host")
     status.versions = {"pinch": a.get("pinch_version"), "warp": a.get("warp_version"), "numpy": a.get("numpy_version")}
     status.git_commit = a.get("git_commit")
+    status.batch_size = int(a["batch_size"]) if "batch_size" in a else None
     store.set_status(run_id, status)
 
 
@@ -60,13 +65,15 @@ def result_attributes(campaign: Campaign, run: Run, summary: dict) -> dict:
     versions = summary.get("versions") or {}
     return {"run_id": run.id, "campaign": campaign.name, "replica": run.replica, "seed": run.seed,
             "pinch_version": versions.get("pinch"), "numpy_version": versions.get("numpy"),
-            "git_commit": summary.get("git_commit")}
+            "git_commit": summary.get("git_commit"), "batch_size": summary.get("batch_size")}
 
 
 def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_factory: Callable[[], object],
-                 retries: int = 2, say: Callable[[str], None] = _say, progress: Progress | None = None) -> Outcome:
-    """Runs every run of ``campaign`` not yet done into ``store``; ``executor_factory`` is called only if
-    there is work. Raises LockHeld if another manager drives the store."""
+                 retries: int = 2, say: Callable[[str], None] = _say, progress: Progress | None = None,
+                 batch_markers: int = 0) -> Outcome:
+    """Runs every run of ``campaign`` not yet done into ``store``, in batches of at most ``batch_markers``
+    markers (0 or 1: one run per batch); ``executor_factory`` is called only if there is work. Raises
+    LockHeld if another manager drives the store."""
     store.directory.mkdir(parents=True, exist_ok=True)
     with ManagerLock(store.directory) as lock:
         if lock.stale:
@@ -96,33 +103,43 @@ def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_fac
         progress = progress or Progress(len(runs), already=done)
         executor = executor_factory()
         try:
-            return _drive(campaign, todo, store, executor, retries, progress, done, len(runs))
+            return _drive(campaign, todo, store, executor, retries, progress, done, len(runs), batch_markers)
         finally:
             executor.close()
 
 
-def _drive(campaign, todo, store, executor, retries, progress, done, total) -> Outcome:
-    queue: deque[Run] = deque(todo)
-    in_flight: dict[str, Run] = {}
+def _drive(campaign, todo, store, executor, retries, progress, done, total, batch_markers) -> Outcome:
+    queue = run_queue(batch_markers, MarkerCounts())
+    for run in todo:
+        queue.put(run)
+    in_flight: dict[str, tuple[Run, int]] = {}  # run id -> the run and its batch's number
+    batches_left: Counter = Counter()           # batch number -> its runs not back yet
+    submitted = 0
     tries: Counter = Counter()
     failed = computed = 0
     try:
         while queue or in_flight:
-            while queue and len(in_flight) < executor.capacity():
-                run = queue.popleft()
-                status = store.status(run.id)
-                status.state, status.attempts = "running", status.attempts + 1
-                store.set_status(run.id, status)
-                tries[run.id] += 1
-                executor.submit(run.id, run.config.to_json())
-                in_flight[run.id] = run
+            while queue and len(batches_left) < executor.capacity():
+                batch = queue.take()
+                for run in batch:
+                    status = store.status(run.id)
+                    status.state, status.attempts = "running", status.attempts + 1
+                    store.set_status(run.id, status)
+                    tries[run.id] += 1
+                    in_flight[run.id] = (run, submitted)
+                batches_left[submitted] = len(batch)
+                submitted += 1
+                executor.submit_batch([(run.id, run.config.to_json()) for run in batch])
             for result in executor.wait(timeout=1.0):
-                run = in_flight.pop(result.run_id)
+                run, number = in_flight.pop(result.run_id)
+                batches_left[number] -= 1
+                if not batches_left[number]:
+                    del batches_left[number]
                 if _record(campaign, run, result, store):
                     done += 1
                     computed += 1
                 elif tries[run.id] <= retries:
-                    queue.append(run)
+                    queue.put(run)
                 else:
                     failed += 1
             progress.update(done, failed, len(in_flight))

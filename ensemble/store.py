@@ -29,7 +29,8 @@ def default_root() -> Path:
 
 @dataclass
 class RunStatus:
-    """status.json of one run (docs/data-format.md). Times in seconds; ``updated`` is UTC ISO 8601."""
+    """status.json of one run (docs/data-format.md). Times in seconds; ``updated`` is UTC ISO 8601;
+    ``batch_size``: runs in the batch of the last attempt (its wall_time is the batch's)."""
 
     state: str = "pending"
     attempts: int = 0
@@ -43,6 +44,7 @@ class RunStatus:
     host: str | None = None
     versions: dict[str, str | None] = field(default_factory=dict)
     git_commit: str | None = None
+    batch_size: int | None = None
     updated: str | None = None
 
     @classmethod

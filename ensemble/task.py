@@ -1,9 +1,12 @@
-"""One run, as an executor's worker performs it: a config in, the dataset and a summary out.
+"""Runs as an executor's worker performs them: a batch of configs in, each run's dataset and summary out.
 
-The task never raises for a run that fails (divergence, a CUDA error, any exception): it
-returns the error text, so a failure is data the manager records. The worker touches no files;
-the manager writes the store. Warp is imported and initialised here, in the worker, never in
-the manager (a dask worker is a fresh process: CUDA is never initialised before a fork).
+``run_batch`` advances the runs of one batch together in one ``solver.BatchedSimulation``;
+``run_task`` is a batch of one. The task never raises for a run that fails: a replica that
+diverges fails alone, an exception that stops the whole batch (a CUDA error, a bad config) fails
+each of its runs, and each failure comes back as its error text, data the manager records. The
+worker touches no files; the manager writes the store. Warp is imported and initialised here, in
+the worker, never in the manager (a dask worker is a fresh process: CUDA is never initialised
+before a fork).
 """
 
 from __future__ import annotations
@@ -36,32 +39,50 @@ def describe_error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {message}{where}"
 
 
-def run_task(run_id: str, config_json: str, device: str | None = None) -> TaskResult:
-    """Runs the SimulationConfig ``config_json`` on ``device`` (None: $PINCH_DEVICE, else the solver's default).
+def run_batch(items: list[tuple[str, str]], device: str | None = None) -> list[TaskResult]:
+    """Runs the SimulationConfigs of ``items`` (run id, config JSON) as one batch on ``device`` (None:
+    $PINCH_DEVICE, else the solver's default); one TaskResult per item, in order.
 
-    The summary's wall_time [s] covers set-up and run (the dataset's own wall_time, the stepping only).
+    Every summary's wall_time [s] is the batch's, set-up and run (the datasets' own wall_time, the
+    stepping only); markers are the run's own; batch_size counts the runs of the batch.
     """
     from . import provenance
 
     device = device or os.environ.get(DEVICE_VARIABLE) or None
-    summary: dict[str, Any] = {"host": provenance.host(), "versions": provenance.versions(),
-                               "git_commit": provenance.git_commit(), "device": device}
+    shared: dict[str, Any] = {"host": provenance.host(), "versions": provenance.versions(),
+                              "git_commit": provenance.git_commit(), "device": device, "batch_size": len(items)}
+    markers: list[int | None] = [None] * len(items)
     start = time.perf_counter()
     try:
         import warp
 
-        from solver import Simulation, SimulationConfig, SimulationDiverged
+        from solver import BatchedSimulation, SimulationConfig, SimulationDiverged
 
-        sim = Simulation(SimulationConfig.from_json(config_json), device=device)
-        summary.update(device=sim.device, device_name=warp.get_device(sim.device).name, markers=sim.marker_count)
-        try:
-            dataset = sim.run()
-        except SimulationDiverged as exc:
-            summary.update(simulated_time=exc.time, steps=exc.step, wall_time=time.perf_counter() - start)
-            return TaskResult(run_id, error=f"SimulationDiverged: {exc}", summary=summary)
-    except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, never raised
-        summary["wall_time"] = time.perf_counter() - start
-        return TaskResult(run_id, error=describe_error(exc), summary=summary)
-    summary.update(wall_time=time.perf_counter() - start, simulated_time=float(dataset.time.values[-1]),
-                   steps=int(dataset.attrs["steps"]))
-    return TaskResult(run_id, dataset=dataset, summary=summary)
+        sim = BatchedSimulation([SimulationConfig.from_json(config_json) for _, config_json in items], device=device)
+        shared.update(device=sim.device, device_name=warp.get_device(sim.device).name)
+        markers = list(sim.replica_marker_counts)
+        outcomes = sim.run()
+        if len(outcomes) != len(items):
+            raise RuntimeError(f"BatchedSimulation.run returned {len(outcomes)} results for {len(items)} configs")
+    except Exception as exc:  # noqa: BLE001 - any failure of a batch is recorded for each of its runs, never raised
+        error = describe_error(exc)
+        wall = time.perf_counter() - start
+        return [TaskResult(run_id, error=error, summary={**shared, "markers": n, "wall_time": wall})
+                for (run_id, _), n in zip(items, markers)]
+    wall = time.perf_counter() - start
+    results = []
+    for (run_id, _), n, outcome in zip(items, markers, outcomes):
+        summary = {**shared, "markers": n, "wall_time": wall}
+        if isinstance(outcome, SimulationDiverged):
+            summary.update(simulated_time=outcome.time, steps=outcome.step)
+            results.append(TaskResult(run_id, error=f"SimulationDiverged: {outcome}", summary=summary))
+        else:
+            summary.update(simulated_time=float(outcome.time.values[-1]), steps=int(outcome.attrs["steps"]))
+            results.append(TaskResult(run_id, dataset=outcome, summary=summary))
+    return results
+
+
+def run_task(run_id: str, config_json: str, device: str | None = None) -> TaskResult:
+    """Runs one SimulationConfig, a batch of one (``run_batch``)."""
+    (result,) = run_batch([(run_id, config_json)], device)
+    return result

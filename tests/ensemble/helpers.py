@@ -6,16 +6,16 @@ import os
 import signal
 from pathlib import Path
 
-from ensemble.task import run_task
+from ensemble.task import run_batch
 
 #: File whose absence makes ``die_once`` kill its worker (and create the file).
 DIE_FLAG = "PINCH_TEST_DIE_FLAG"
 
 
-def die_once(run_id: str, config_json: str, device: str | None = None):
-    """Kills its own worker process the first time (as the OOM killer or a crashed driver would), then runs."""
+def die_once(items: list[tuple[str, str]], device: str | None = None):
+    """Kills its own worker process the first time (as the OOM killer or a crashed driver would), then runs the batch."""
     flag = Path(os.environ[DIE_FLAG])
     if not flag.exists():
         flag.write_text("died once")
         os.kill(os.getpid(), signal.SIGKILL)
-    return run_task(run_id, config_json, device)
+    return run_batch(items, device)
