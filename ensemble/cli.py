@@ -8,8 +8,11 @@ bad options, a campaign directory driven by another manager).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
+
+from .batching import GPU_BATCH_MARKERS
 
 
 class UsageError(Exception):
@@ -47,6 +50,7 @@ def _load(args: argparse.Namespace):
 
 
 def _executor_factory(args: argparse.Namespace):
+    """The executor the options ask for, as a factory, and a function that says whether it computes on GPUs."""
     dask_options = [name for name, value in (("--gpus", args.gpus), ("--workers", args.workers),
                                              ("--scheduler", args.scheduler)) if value]
     executor = args.executor or ("dask" if dask_options else "local")
@@ -55,7 +59,7 @@ def _executor_factory(args: argparse.Namespace):
             raise UsageError(f"{', '.join(dask_options)} apply to --executor dask")
         from .executors import LocalExecutor
 
-        return lambda: LocalExecutor(device=args.device)
+        return lambda: LocalExecutor(device=args.device), lambda: _local_device_is_gpu(args.device)
     if args.device:
         raise UsageError("--device applies to --executor local; dask workers take their device from --gpus")
     if args.scheduler and (args.gpus or args.workers):
@@ -66,17 +70,35 @@ def _executor_factory(args: argparse.Namespace):
     gpus = [g.strip() for g in args.gpus.split(",") if g.strip()] if args.gpus else []
     from .executors import DaskExecutor
 
-    return lambda: DaskExecutor(gpus=gpus, cpu_workers=args.workers or 0, scheduler=args.scheduler)
+    # The workers of a running cluster are taken to have a GPU each, as docs/cluster.md sets them up;
+    # the manager never initialises a device to find out.
+    on_gpus = bool(gpus or args.scheduler)
+    return lambda: DaskExecutor(gpus=gpus, cpu_workers=args.workers or 0, scheduler=args.scheduler), lambda: on_gpus
+
+
+def _local_device_is_gpu(device: str | None) -> bool:
+    """Whether the local executor computes on a GPU: ``device``, else $PINCH_DEVICE, else the solver's default
+    (which initialises Warp here: this process is the local executor's worker)."""
+    from .task import DEVICE_VARIABLE
+
+    device = device or os.environ.get(DEVICE_VARIABLE)
+    if not device:
+        from solver.simulation import resolve_device
+
+        device = resolve_device(None)
+    return device.startswith("cuda")
 
 
 def _run(args: argparse.Namespace) -> int:
+    from .batching import default_budget
     from .manager import run_campaign
     from .store import Store
 
-    factory = _executor_factory(args)
+    factory, on_gpus = _executor_factory(args)
     campaign, runs = _load(args)
     store = Store.for_campaign(args.root, campaign.name)
-    outcome = run_campaign(campaign, runs, store, factory, retries=args.retries)
+    batch_markers = default_budget(on_gpus()) if args.batch_markers is None else args.batch_markers
+    outcome = run_campaign(campaign, runs, store, factory, retries=args.retries, batch_markers=batch_markers)
     print(f"{campaign.name}: {outcome.done}/{outcome.total} done ({outcome.computed} computed now), "
           f"{outcome.failed} failed; store {store.directory}")
     if outcome.failed:
@@ -103,12 +125,14 @@ def _status(args: argparse.Namespace) -> int:
 
 
 def _estimate(args: argparse.Namespace) -> int:
+    from .batching import default_budget
     from .estimate import estimate, find_rate, table
 
     campaign, runs = _load(args)
     rate = find_rate(args.rate, Path(args.benchmark) if args.benchmark else None)
+    batch_markers = default_budget(on_gpus=True) if args.batch_markers is None else args.batch_markers
     print(f"{campaign.name}" + (f" (scale {campaign.scale})" if campaign.scale else "") + f": {len(runs)} runs")
-    print(table(runs, estimate(runs, rate), rate))
+    print(table(runs, estimate(runs, rate, batch_markers), rate, batch_markers))
     return 0
 
 
@@ -182,6 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--workers", type=int, default=None, help="dask: CPU-only worker processes to start")
     run.add_argument("--scheduler", default=None, help="dask: address of a running scheduler, e.g. tcp://host:8786")
     run.add_argument("--retries", type=int, default=2, help="further attempts for a failed run (default 2)")
+    run.add_argument("--batch-markers", type=int, default=None, metavar="N",
+                     help="markers per batch of runs a worker advances together; 0 or 1: one run per batch "
+                          f"(default: {GPU_BATCH_MARKERS} on GPUs, else 0)")
     run.set_defaults(handler=_run)
 
     status = commands.add_parser("status", help="table of a campaign's runs: states, failures and their errors")
@@ -194,6 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--rate", type=float, default=None, help="marker-evaluations per second to assume")
     estimate.add_argument("--benchmark", default=None,
                           help="throughput JSON of benchmarks/throughput.py (default: newest in reports/benchmarks/)")
+    estimate.add_argument("--batch-markers", type=int, default=None, metavar="N",
+                          help="markers per batch, as pinch run packs them; each run's rate is its batch's "
+                               f"(default: {GPU_BATCH_MARKERS}, the GPU default; 0 or 1: one run per batch)")
     estimate.set_defaults(handler=_estimate)
 
     collect = commands.add_parser("collect", help="the campaign's finished runs as one dataset (netCDF4)")
@@ -214,9 +244,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    for option in ("retries", "workers"):
+    for option in ("retries", "workers", "batch_markers"):
         if (getattr(args, option, None) or 0) < 0:
-            print(f"pinch: error: --{option} must be >= 0", file=sys.stderr)
+            print(f"pinch: error: --{option.replace('_', '-')} must be >= 0", file=sys.stderr)
             return 2
     try:
         return args.handler(args)

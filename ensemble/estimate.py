@@ -4,13 +4,16 @@ markers: ``solver.geometry.build_markers(config).count`` (exact); steps: per sam
 ceil(interval / dt) with dt the fixed time step or the stable step of the developed flow
 (``step_limits`` at |v|max = V_max and |a|max = |f|); marker-evaluations = markers x
 EVALUATIONS_PER_STEP x steps; GPU-hours = marker-evaluations / rate, the rate measured by
-benchmarks/throughput.py (interpolated in log-log by marker count), or an assumed default.
+benchmarks/throughput.py (interpolated in log-log by marker count), or an assumed default. Runs
+are packed into batches as ``pinch run`` packs them (ensemble.batching), and a run's rate is the
+rate at its batch's total markers: a batch advances all its runs at once.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -38,6 +41,8 @@ class Cost:
     steps: int
     evaluations: float
     gpu_hours: float
+    batch: int          # index of the run's batch, in the order pinch run submits them
+    batch_markers: int  # the batch's total markers, at which the rate is taken
 
 
 def steps(config) -> int:
@@ -106,22 +111,30 @@ class MarkerCounts:
         return self.counted[key]
 
 
-def estimate(runs, rate: Rate) -> list[Cost]:
-    """The cost of each run."""
+def estimate(runs, rate: Rate, batch_markers: int = 0) -> list[Cost]:
+    """The cost of each run, at the rate of its batch's markers (batches of ``batch_markers``, as ``pinch run``
+    packs them; 0 or 1: one run per batch)."""
     from solver.integrator import EVALUATIONS_PER_STEP
 
+    from .batching import batches, run_queue
+
     count = MarkerCounts()
+    batch_of = {}
+    for index, batch in enumerate(batches(run_queue(batch_markers, count), runs)):
+        total = sum(count(run.config) for run in batch)
+        batch_of.update({run.id: (index, total) for run in batch})
     costs = []
     for run in runs:
         markers = count(run.config)
         n = steps(run.config)
         evaluations = float(markers) * EVALUATIONS_PER_STEP * n
-        costs.append(Cost(run.id, markers, n, evaluations, evaluations / rate.at(markers) / 3600.0))
+        index, total = batch_of[run.id]
+        costs.append(Cost(run.id, markers, n, evaluations, evaluations / rate.at(total) / 3600.0, index, total))
     return costs
 
 
-def table(runs, costs: list[Cost], rate: Rate) -> str:
-    """The estimate as text: one line per run, the total, and the rate used."""
+def table(runs, costs: list[Cost], rate: Rate, batch_markers: int = 0) -> str:
+    """The estimate as text: one line per run, the total, the rate used and the batches assumed."""
     lines = [f"{'run':<10} {'replica':>7} {'markers':>10} {'steps':>10} {'marker-evals':>13} {'GPU-h':>9}  parameters"]
     for run, c in zip(runs, costs):
         params = ", ".join(f"{k}={v}" for k, v in run.parameters.items())
@@ -132,4 +145,11 @@ def table(runs, costs: list[Cost], rate: Rate) -> str:
     lines.append(f"{'total':<10} {len(costs):>7} {'':>10} {sum(c.steps for c in costs):>10} {total_evals:>13.3g} "
                  f"{total_hours:>9.3g}")
     lines.append(f"rate: {rate.source}")
+    if batch_markers <= 1:
+        lines.append(f"batches: one run per batch (--batch-markers {batch_markers}); the rate at each run's markers")
+    else:
+        sizes = Counter(c.batch for c in costs).values()
+        runs_each = f"{min(sizes)}" if min(sizes) == max(sizes) else f"{min(sizes)} to {max(sizes)}"
+        lines.append(f"batches: up to {batch_markers} markers (--batch-markers {batch_markers}): {len(sizes)} "
+                     f"of {runs_each} runs; the rate at each batch's total markers")
     return "\n".join(lines)

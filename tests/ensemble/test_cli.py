@@ -43,6 +43,36 @@ def test_executor_options_that_cannot_work_together(tiny, tmp_path, capsys, opti
     assert not (tmp_path / "s").exists()
 
 
+@pytest.mark.parametrize("command", ["run", "estimate"])
+def test_a_negative_batch_budget_is_refused_naming_the_option(tiny, tmp_path, capsys, command):
+    root = ["--root", str(tmp_path / "s")] if command == "run" else []
+    assert main([command, str(tiny()), *root, "--batch-markers", "-1"]) == 2
+    assert "pinch: error: --batch-markers must be >= 0" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("options, environment, on_gpus", [
+    (["--gpus", "0,1"], None, True),
+    (["--scheduler", "tcp://h:8786"], None, True),   # a running cluster's workers are taken to have GPUs
+    (["--workers", "2"], None, False),
+    (["--gpus", "0", "--workers", "1"], None, True),
+    (["--device", "cuda:1"], None, True),
+    (["--device", "cpu"], "cuda:0", False),
+    ([], "cuda:0", True),                             # the local executor's device: $PINCH_DEVICE
+    ([], None, False),                                # else the solver's default, here the CPU
+])
+def test_batches_are_on_by_default_where_the_executor_computes_on_gpus(monkeypatch, options, environment, on_gpus):
+    from ensemble.cli import _executor_factory
+    from ensemble.task import DEVICE_VARIABLE
+
+    if environment is None:
+        monkeypatch.delenv(DEVICE_VARIABLE, raising=False)
+    else:
+        monkeypatch.setenv(DEVICE_VARIABLE, environment)
+    _, gpus = _executor_factory(build_parser().parse_args(["run", "c.toml", *options]))  # no executor is started
+    assert gpus() is on_gpus
+
+
 def test_status_shows_states_and_the_errors_of_failures(tiny, tmp_path, capsys):
     path = tiny(replicas=1, end_time=0.2, sample_interval=0.1,
                 extra="control_interval = 2\n\n[sweep]\nbase.time.fixed_time_step = [3.0e-3, 0.05]\n")
@@ -70,6 +100,7 @@ def test_estimate_counts_the_markers_and_steps_a_run_takes(tiny):
     assert cost.steps == pytest.approx(ds.attrs["steps"], rel=0.1)
     assert cost.evaluations == cost.markers * 2 * cost.steps
     assert cost.gpu_hours == pytest.approx(cost.evaluations / 1e6 / 3600)
+    assert (cost.batch, cost.batch_markers) == (0, cost.markers)
 
 
 JITTERED_SPHERES = """
@@ -128,17 +159,21 @@ def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, t
     assert rate.at(10000) == pytest.approx(1e8) and rate.at(10) == pytest.approx(1e7)
     assert find_rate(directory=tmp_path / "none").at(5) == DEFAULT_RATE
 
-    assert main(["estimate", str(path), "--benchmark", str(bench)]) == 0
-    out = capsys.readouterr().out
     runs = expand(load_campaign(path))
     markers = 1134
-    hours = markers * 2 * steps(runs[0].config) / rate.at(markers) / 3600
-    row = out.splitlines()[2].split()
-    assert row[:4] == [runs[0].id, "0", str(markers), str(steps(runs[0].config))]
-    assert float(row[5]) == pytest.approx(hours, rel=1e-2)
-    total = out.splitlines()[-2].split()
-    assert total[0] == "total" and float(total[-1]) == pytest.approx(2 * hours, rel=1e-2)
-    assert out.splitlines()[-1] == f"rate: {rate.source}"
+    for options, rate_at, batches in [(["--batch-markers", "0"], markers, "one run per batch (--batch-markers 0)"),
+                                      ([], 2 * markers, "up to 4000000 markers (--batch-markers 4000000): 1 of 2 runs")]:
+        # Batched (the default), both runs advance in one batch of 2 x 1134 markers, at that size's rate.
+        assert main(["estimate", str(path), "--benchmark", str(bench), *options]) == 0
+        out = capsys.readouterr().out
+        hours = markers * 2 * steps(runs[0].config) / rate.at(rate_at) / 3600
+        row = out.splitlines()[2].split()
+        assert row[:4] == [runs[0].id, "0", str(markers), str(steps(runs[0].config))]
+        assert float(row[5]) == pytest.approx(hours, rel=1e-2)
+        total = out.splitlines()[-3].split()
+        assert total[0] == "total" and float(total[-1]) == pytest.approx(2 * hours, rel=1e-2)
+        assert out.splitlines()[-2] == f"rate: {rate.source}"
+        assert out.splitlines()[-1].startswith(f"batches: {batches}")
     monkeypatch.chdir(tmp_path)  # no reports/benchmarks/ here: the assumed rate is used and said so
     assert main(["estimate", str(path)]) == 0
     assert "rate: ASSUMED 2e+08 marker-evaluations/s" in capsys.readouterr().out
