@@ -64,3 +64,21 @@ def test_campaign_runs_share_a_batch_only_where_their_batch_keys_agree(tiny, bud
     runs = expand(load_campaign(tiny(replicas=3, extra=SWEPT)))
     index = {r.id: k for k, r in enumerate(runs)}
     assert [[index[r.id] for r in b] for b in batches(run_queue(budget, MarkerCounts()), runs)] == expected
+
+
+def test_an_error_that_stops_a_whole_batch_fails_each_of_its_runs_and_raises_nothing(tiny):
+    from ensemble.task import run_batch, run_task
+
+    a, b = expand(load_campaign(tiny(replicas=1, extra=SWEPT)))  # two batch keys: they cannot share a batch
+    results = run_batch([("a", a.config.to_json()), ("b", b.config.to_json())], device="cpu")
+    assert [r.run_id for r in results] == ["a", "b"] and all(r.dataset is None for r in results)
+    assert results[0].error == results[1].error
+    assert results[0].error.startswith("ValueError: BatchedSimulation: config 1 differs from config 0")
+    assert all(r.summary["batch_size"] == 2 and r.summary["wall_time"] >= 0 for r in results)
+
+    (bad,) = run_batch([("c", "{not json")], device="cpu")
+    assert bad.error.startswith("JSONDecodeError: ")
+
+    one = run_task("a", a.config.to_json(), device="cpu")  # a batch of one
+    assert one.error is None and one.summary["batch_size"] == 1 and one.summary["markers"] == 1134
+    assert one.summary["steps"] == one.dataset.attrs["steps"] and one.summary["device"] == "cpu"

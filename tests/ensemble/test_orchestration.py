@@ -11,6 +11,7 @@ import time
 from collections import Counter
 
 import numpy as np
+import pytest
 import xarray as xr
 
 from ensemble.executors import DaskExecutor, LocalExecutor
@@ -27,11 +28,12 @@ def quiet(_message: str) -> None:
     pass
 
 
-def run(path, root, factory, retries=2, scale=None):
+def run(path, root, factory, retries=2, scale=None, batch_markers=0):
     campaign = load_campaign(path, scale)
     runs = expand(campaign)
     store = Store.for_campaign(root, campaign.name)
-    return run_campaign(campaign, runs, store, factory, retries=retries, say=quiet), store, runs
+    return run_campaign(campaign, runs, store, factory, retries=retries, say=quiet,
+                        batch_markers=batch_markers), store, runs
 
 
 def datasets(store, runs):
@@ -55,19 +57,20 @@ if __name__ == "__main__":
     campaign = load_campaign(sys.argv[1])
     runs = expand(campaign)
     outcome = run_campaign(campaign, runs, Store.for_campaign(sys.argv[2], campaign.name),
-                           lambda: DaskExecutor(cpu_workers=2), say=lambda m: None)
+                           lambda: DaskExecutor(cpu_workers=2), say=lambda m: None, batch_markers=int(sys.argv[3]))
     print(json.dumps({"done": outcome.done, "warp_initialised_here": context.runtime is not None}))
 """
 
 
 def test_local_and_dask_executors_complete_a_campaign_with_identical_results(tiny, tmp_path):
+    """Locally one run at a time; on two dask workers in batches of two runs (2 x 1134 markers)."""
     path = tiny(replicas=8)
     outcome, local_store, runs = run(path, tmp_path / "local", lambda: LocalExecutor(device="cpu"))
     assert (outcome.total, outcome.done, outcome.failed, outcome.computed) == (8, 8, 0, 8)
 
     script = tmp_path / "dask_run.py"
     script.write_text(DASK_SCRIPT)
-    out = subprocess.run([sys.executable, str(script), str(path), str(tmp_path / "dask")], cwd=REPO,
+    out = subprocess.run([sys.executable, str(script), str(path), str(tmp_path / "dask"), str(2 * 1134)], cwd=REPO,
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout.strip().splitlines()[-1])
@@ -83,15 +86,37 @@ def test_local_and_dask_executors_complete_a_campaign_with_identical_results(tin
     ke = [ds.kinetic_energy.values[-1] for ds in local.values()]
     assert len(set(ke)) == 8  # the replicas' seeds jitter the markers differently
 
-    for store in (local_store, dask_store):
+    for store, batch_size in ((local_store, 1), (dask_store, 2)):
         manifest = json.loads(store.manifest_path.read_text())
         assert [r["id"] for r in manifest["runs"]] == [r.id for r in runs]
         assert (store.directory / "campaign.toml").read_text() == path.read_text()
         for r in runs:
             s = store.status(r.id)
-            assert (s.state, s.attempts, s.error, s.device, s.markers) == ("done", 1, None, "cpu", 1134)
+            assert (s.state, s.attempts, s.error, s.device, s.markers, s.batch_size) == \
+                   ("done", 1, None, "cpu", 1134, batch_size)
             assert s.steps > 0 and s.simulated_time == 0.02 and s.versions["warp"] and s.host
             assert json.loads((store.run_dir(r.id) / "config.json").read_text())["seed"] == r.seed
+
+
+def test_a_batched_campaign_gives_the_results_of_its_runs_one_by_one(tiny, tmp_path):
+    """Replicas that share a batch are independent runs: the same samples, bit for bit, as run alone."""
+    path = tiny(replicas=4)
+    _, alone, runs = run(path, tmp_path / "alone", lambda: LocalExecutor(device="cpu"))
+    outcome, batched, _ = run(path, tmp_path / "batched", lambda: LocalExecutor(device="cpu"), batch_markers=10**6)
+    assert (outcome.done, outcome.computed) == (4, 4)
+    one, together = datasets(alone, runs), datasets(batched, runs)
+    for r in runs:
+        a, b = one[r.id], together[r.id]
+        assert set(a.variables) == set(b.variables)
+        for name in a.variables:
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+        assert (a.attrs["batch_size"], b.attrs["batch_size"]) == (1, 4)
+        assert {k: v for k, v in a.attrs.items() if k not in ("wall_time", "marker_evaluations_per_second", "batch_size")} \
+            == {k: v for k, v in b.attrs.items() if k not in ("wall_time", "marker_evaluations_per_second", "batch_size")}
+    statuses = [batched.status(r.id) for r in runs]
+    assert [(s.state, s.attempts, s.markers, s.batch_size) for s in statuses] == [("done", 1, 1134, 4)] * 4
+    assert len({s.wall_time for s in statuses}) == 1  # the batch's wall time
+    assert [alone.status(r.id).batch_size for r in runs] == [1] * 4
 
 
 def wait_for(predicate, timeout=120.0):
@@ -101,12 +126,14 @@ def wait_for(predicate, timeout=120.0):
         time.sleep(0.05)
 
 
-def test_killed_manager_resumes_without_recomputing_or_partial_files(tiny, tmp_path):
+@pytest.mark.parametrize("batch_size", [1, 2])
+def test_killed_manager_resumes_without_recomputing_or_partial_files(tiny, tmp_path, batch_size):
     path = tiny(replicas=8, end_time=0.5, sample_interval=0.25)
     root = tmp_path / "store"
     runs = expand(load_campaign(path))
     store = Store.for_campaign(root, "tiny")
-    manager = pinch("run", str(path), "--root", str(root), "--device", "cpu")
+    options = ("--root", str(root), "--device", "cpu", "--batch-markers", str(batch_size * 1134))
+    manager = pinch("run", str(path), *options)
     wait_for(lambda: sum(store.has_result(r.id) for r in runs) >= 2)
     manager.send_signal(signal.SIGKILL)
     manager.wait()
@@ -114,9 +141,9 @@ def test_killed_manager_resumes_without_recomputing_or_partial_files(tiny, tmp_p
     assert 2 <= len(finished) < len(runs), "the manager finished before it was killed: make the runs longer"
     left = Counter(store.status(r.id).state for r in runs if r.id not in finished)
     interrupted = [r.id for r in runs if r.id not in finished and store.status(r.id).state == "running"]
-    assert len(interrupted) <= 1 and set(left) <= {"pending", "running"}
+    assert len(interrupted) <= batch_size and set(left) <= {"pending", "running"}  # at most the batch in flight
 
-    again = pinch("run", str(path), "--root", str(root), "--device", "cpu")
+    again = pinch("run", str(path), *options)
     out, err = again.communicate(timeout=300)
     assert again.returncode == 0, err
     assert "stopped without releasing" in err
@@ -173,16 +200,69 @@ def test_a_diverging_run_fails_after_the_retry_limit_and_the_rest_finish(tiny, t
     assert sorted(store.status(r.id).attempts for r in runs) == [1, 1, 3, 3]
 
 
-def test_a_killed_worker_fails_the_attempt_and_the_retry_succeeds(tiny, tmp_path, monkeypatch):
+LIGHT_SPHERES = """
+[campaign]
+name = "light_spheres"
+replicas = 2
+seed = 7
+
+[base]
+domain = "pipe"
+radius = 1.0e-3
+reynolds = 5.0
+markers_per_body_radius = 2
+length_in_body_radii = 8
+
+[base.body]
+shape = "sphere"
+radius_ratio = 0.25
+
+[base.time]
+end_time = 0.01
+sample_interval = 0.005
+control_interval = 2
+
+[placement]
+bodies = 1
+
+[sweep]
+base.body.density_ratio = [1.0, 1.0e-3]
+"""
+
+
+def test_a_replica_that_diverges_fails_alone_and_its_batch_mates_finish(tmp_path):
+    """A sphere 1000 times lighter than the fluid blows up in its first steps; the sweep changes only the
+    bodies, so all four runs share the first batch, and the two light ones retry together."""
+    path = tmp_path / "light.toml"
+    path.write_text(LIGHT_SPHERES)
+    outcome, store, runs = run(path, tmp_path, lambda: LocalExecutor(device="cpu"), retries=1, batch_markers=10**6)
+    assert (outcome.done, outcome.failed) == (2, 2)
+    for r in runs:
+        s = store.status(r.id)
+        if r.parameters["base.body.density_ratio"] == 1.0:
+            assert (s.state, s.attempts, s.error, s.batch_size) == ("done", 1, None, 4)
+            assert store.has_result(r.id) and s.simulated_time == 0.01
+        else:
+            assert (s.state, s.attempts, s.batch_size) == ("failed", 2, 2)
+            assert s.error.startswith("SimulationDiverged: simulation diverged at t = ")
+            assert 0 < s.steps and 0 < s.simulated_time < 0.01 and not store.has_result(r.id)
+
+
+def test_a_killed_worker_fails_the_attempt_of_its_batch_and_the_retry_succeeds(tiny, tmp_path, monkeypatch):
     monkeypatch.setenv(DIE_FLAG, str(tmp_path / "died"))
-    path = tiny(replicas=1)
-    outcome, store, runs = run(path, tmp_path, lambda: DaskExecutor(cpu_workers=1, task=die_once), retries=0)
-    s = store.status(runs[0].id)
-    assert (outcome.failed, s.state, s.attempts) == (1, "failed", 1)
-    assert s.error.startswith("worker lost: KilledWorker")
-    outcome, store, runs = run(path, tmp_path, lambda: DaskExecutor(cpu_workers=1, task=die_once), retries=0)
-    s = store.status(runs[0].id)
-    assert (outcome.done, s.state, s.attempts, s.error) == (1, "done", 2, None)
+    path = tiny(replicas=2)
+    factory = lambda: DaskExecutor(cpu_workers=1, task=die_once)  # noqa: E731
+    outcome, store, runs = run(path, tmp_path, factory, retries=0, batch_markers=10**6)
+    assert outcome.failed == 2  # both runs of the batch the worker died in
+    for r in runs:
+        s = store.status(r.id)
+        assert (s.state, s.attempts) == ("failed", 1)
+        assert s.error.startswith("worker lost: KilledWorker")
+    outcome, store, runs = run(path, tmp_path, factory, retries=0, batch_markers=10**6)
+    assert outcome.done == 2
+    for r in runs:
+        s = store.status(r.id)
+        assert (s.state, s.attempts, s.error, s.batch_size) == ("done", 2, None, 2)
 
 
 def test_a_second_manager_refuses_while_the_first_drives_the_campaign(tiny, tmp_path):
