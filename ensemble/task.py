@@ -51,7 +51,7 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None) -> list[T
     device = device or os.environ.get(DEVICE_VARIABLE) or None
     shared: dict[str, Any] = {"host": provenance.host(), "versions": provenance.versions(),
                               "git_commit": provenance.git_commit(), "device": device, "batch_size": len(items)}
-    markers: list[int | None] = [None] * len(items)
+    markers: list[int] = []  # per run, once the batch is set up
     start = time.perf_counter()
     try:
         import warp
@@ -65,10 +65,11 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None) -> list[T
         if len(outcomes) != len(items):
             raise RuntimeError(f"BatchedSimulation.run returned {len(outcomes)} results for {len(items)} configs")
     except Exception as exc:  # noqa: BLE001 - any failure of a batch is recorded for each of its runs, never raised
-        error = describe_error(exc)
-        wall = time.perf_counter() - start
-        return [TaskResult(run_id, error=error, summary={**shared, "markers": n, "wall_time": wall})
-                for (run_id, _), n in zip(items, markers)]
+        error, wall = describe_error(exc), time.perf_counter() - start
+        summaries = [{**shared, "wall_time": wall} for _ in items]
+        for summary, n in zip(summaries, markers):
+            summary["markers"] = n
+        return [TaskResult(run_id, error=error, summary=summary) for (run_id, _), summary in zip(items, summaries)]
     wall = time.perf_counter() - start
     results = []
     for (run_id, _), n, outcome in zip(items, markers, outcomes):

@@ -75,6 +75,7 @@ def test_an_error_that_stops_a_whole_batch_fails_each_of_its_runs_and_raises_not
     assert results[0].error == results[1].error
     assert results[0].error.startswith("ValueError: BatchedSimulation: config 1 differs from config 0")
     assert all(r.summary["batch_size"] == 2 and r.summary["wall_time"] >= 0 for r in results)
+    assert all("markers" not in r.summary for r in results)  # never set up: a status keeps what it had
 
     (bad,) = run_batch([("c", "{not json")], device="cpu")
     assert bad.error.startswith("JSONDecodeError: ")
