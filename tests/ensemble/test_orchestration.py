@@ -111,8 +111,9 @@ def test_a_batched_campaign_gives_the_results_of_its_runs_one_by_one(tiny, tmp_p
         for name in a.variables:
             np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
         assert (a.attrs["batch_size"], b.attrs["batch_size"]) == (1, 4)
-        assert {k: v for k, v in a.attrs.items() if k not in ("wall_time", "marker_evaluations_per_second", "batch_size")} \
-            == {k: v for k, v in b.attrs.items() if k not in ("wall_time", "marker_evaluations_per_second", "batch_size")}
+        batch_dependent = ("wall_time", "marker_evaluations_per_second", "batch_size", "batch_markers")
+        assert {k: v for k, v in a.attrs.items() if k not in batch_dependent} \
+            == {k: v for k, v in b.attrs.items() if k not in batch_dependent}
     statuses = [batched.status(r.id) for r in runs]
     assert [(s.state, s.attempts, s.markers, s.batch_size) for s in statuses] == [("done", 1, 1134, 4)] * 4
     assert len({s.wall_time for s in statuses}) == 1  # the batch's wall time
