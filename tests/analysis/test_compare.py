@@ -43,7 +43,7 @@ def test_channel_compares_each_table2_row_with_the_nearest_position():
     result = equilibrium_from_positions(planted(rng, 30, [(0.276, 0.5), (0.724, 0.5)], spread=0.004),
                                         lateral_label="y/w", resamples=500)
     compared, unmatched = compare_equilibrium(result, load_reference("paper_table2_cylinder_equilibrium"),
-                                              {"reynolds_number": 12.75, "size_ratio": 0.125}, "channel")
+                                              {"reynolds_number": 102.0, "size_ratio": 0.125}, "channel")
     assert [c.annulus for c in compared] == [0, 0, 0, 1] and not unmatched
     assert compare_equilibrium(result, load_reference("segre_silberberg_equilibrium"), {}, "channel")[0] == []
 

@@ -21,7 +21,7 @@ def test_every_shipped_set_loads_with_provenance():
 def test_paper_tables_are_as_printed():
     table2 = load_reference("paper_table2_cylinder_equilibrium").table
     assert table2["y_over_w"].tolist() == [0.2745, 0.2732, 0.2785, 0.7215]
-    assert table2["reynolds_number"].tolist() == [12.73, 12.78, 12.75, 12.75]
+    assert table2["reynolds_number"].tolist() == [101.84, 102.24, 102.0, 102.0]
     table4 = load_reference("paper_table4_interparticle_distance").table
     assert table4["distance_ratio"].tolist() == [2.50, 2.93, 3.64, 4.28, 5.71, 7.14, 10.00, 12.86, 14.29]
     assert table4["r_over_R"].tolist() == [0.62, 0.60, 0.58, 0.56, 0.54, 0.52, 0.51, 0.52, 0.52]

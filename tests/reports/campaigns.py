@@ -29,17 +29,17 @@ def pipe_sweep(root, *, replicas=8, analysis=None):
 
 
 def channel(root, *, replicas=6):
-    """2D cylinders (a/w = 0.125) at Re 12.75 settling at y/w = 0.2785 or 0.7215 (the paper's Table 2)."""
+    """2D cylinders (a/w = 0.125) at channel Re 102 (Re_c = 12.75) settling at y/w = 0.2785 or 0.7215 (the paper's Table 2)."""
     rng = np.random.default_rng(12)
     runs = []
-    V = mean_velocity(domain="channel", width=2e-3, reynolds=12.75)
+    V = mean_velocity(domain="channel", width=2e-3, reynolds=102.0)
     times = np.linspace(0.0, 12.0, 41)
     for i in range(replicas):
         start = rng.uniform(0.15, 0.85, 2)
         target = np.where(start < 0.5, 0.2785, 0.7215)
         lateral, travel = migrating(times, start, target, 2.0, V, domain="channel")
         runs.append({"dataset": run_dataset(times, lateral, travel, domain="channel", width=2e-3, body_radius=2.5e-4,
-                                            reynolds=12.75, shapes="cylinder", seed=i), "parameters": {}})
+                                            reynolds=102.0, shapes="cylinder", seed=i), "parameters": {}})
     return write_campaign(root, runs, name="channel", analysis={"resamples": 200, "bins": 20})
 
 
