@@ -248,9 +248,13 @@ def render(metrics: dict, images: dict[str, bytes]) -> str:
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
              f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>",
              f"<p>{html.escape(p['description'] or '')}</p>",
-             _table(["domain", "runs collected", "of", "bodies", "Re"],
-                    [[metrics["domain"]["kind"], p["runs_collected"], p["runs_expected"], metrics["domain"]["bodies"],
-                      Raw(", ".join(number(r) for r in metrics["domain"]["reynolds_numbers"]))]], numeric={1, 2, 3, 4})]
+             _table(["domain", "scale", "runs collected", "of", "bodies", "Re", "dx [m]", "markers per run"],
+                    [[metrics["domain"]["kind"], p["scale"] or "none", p["runs_collected"], p["runs_expected"],
+                      metrics["domain"]["bodies"],
+                      Raw(", ".join(number(r) for r in metrics["domain"]["reynolds_numbers"])),
+                      Raw(", ".join(number(r) for r in metrics["domain"].get("spacings", []))),
+                      Raw(", ".join(number(r) for r in metrics["domain"].get("markers_per_run", [])))]],
+                    numeric={2, 3, 4, 5, 6, 7})]
     if metrics["notes"]:
         parts.append("<ul class='muted'>" + "".join(f"<li>{html.escape(n)}</li>" for n in metrics["notes"]) + "</ul>")
     if "trajectories" in images:

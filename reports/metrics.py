@@ -234,7 +234,12 @@ def to_metrics(results: Results, provenance: dict, figure_files: dict[str, str])
                    "lateral": dimensionless.lateral_label(collection) if dimensionless.domain_kind(collection) != "box" else None,
                    "reynolds_numbers": sorted(set(np.round(collection["reynolds_number"].values, 6).tolist()))
                    if "reynolds_number" in collection.coords else [],
-                   "bodies": int(collection["body_count"].sum())},
+                   "bodies": int(collection["body_count"].sum()),
+                   "spacings": sorted({json.loads(str(c)).get("spacing") for c in collection["config_json"].values}
+                                      - {None}) if "config_json" in collection else [],
+                   "markers_per_run": sorted({int(f + b) for f, b in zip(collection["fluid_markers"].values,
+                                                                           collection["boundary_markers"].values)})
+                   if "fluid_markers" in collection else []},
         "notes": results.notes,
         "figures": figure_files,
         "velocity_profile": velocity_summary(results),
