@@ -1,7 +1,7 @@
 """Runs as an executor's worker performs them: a batch of configs in, each run's dataset and summary out.
 
-``run_batch`` advances the runs of one batch together in one ``solver.BatchedSimulation``;
-``run_task`` is a batch of one. The task never raises for a run that fails: a replica that
+``run_batch`` advances the runs of one batch together in one ``solver.BatchedSimulation``
+(a lone run is a batch of one). The task never raises for a run that fails: a replica that
 diverges fails alone, an exception that stops the whole batch (a CUDA error, a bad config) fails
 each of its runs, and each failure comes back as its error text, data the manager records. The
 worker touches no files; the manager writes the store. Warp is imported and initialised here, in
@@ -62,8 +62,6 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None) -> list[T
         shared.update(device=sim.device, device_name=warp.get_device(sim.device).name)
         markers = list(sim.replica_marker_counts)
         outcomes = sim.run()
-        if len(outcomes) != len(items):
-            raise RuntimeError(f"BatchedSimulation.run returned {len(outcomes)} results for {len(items)} configs")
     except Exception as exc:  # noqa: BLE001 - any failure of a batch is recorded for each of its runs, never raised
         error, wall = describe_error(exc), time.perf_counter() - start
         summaries = [{**shared, "wall_time": wall} for _ in items]
@@ -81,9 +79,3 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None) -> list[T
             summary.update(simulated_time=float(outcome.time.values[-1]), steps=int(outcome.attrs["steps"]))
             results.append(TaskResult(run_id, dataset=outcome, summary=summary))
     return results
-
-
-def run_task(run_id: str, config_json: str, device: str | None = None) -> TaskResult:
-    """Runs one SimulationConfig, a batch of one (``run_batch``)."""
-    (result,) = run_batch([(run_id, config_json)], device)
-    return result

@@ -84,18 +84,18 @@ class BodySystem:
     orientation q, angular velocity omega' in the body frame; the start-of-step copies; the
     stage's loads. Markers are the DeviceMarkers the BCE markers live in.
 
-    config: the run's config, or in a batch the config the replicas share (all but their bodies);
-    bodies: every replica's bodies, replica after replica (default: ``config.bodies``);
-    body_replica: the replica of each (default: all 0); replicas: how many replicas the batch holds.
+    config: the config the replicas of a batch share (all but their bodies); bodies: every
+    replica's bodies, replica after replica; body_replica: the replica of each; replicas: how many
+    replicas the batch holds.
     """
 
     def __init__(self, config: SimulationConfig, markers: MarkerSet, walls: bd.WallGeometry, device,
-                 bodies: list[BodyConfig] | None = None, body_replica: np.ndarray | None = None, replicas: int = 1):
+                 bodies: list[BodyConfig], body_replica: np.ndarray, replicas: int):
         self.config = config
         self.device = device
-        self.body_configs = list(config.bodies if bodies is None else bodies)
+        self.body_configs = list(bodies)
         self.count = len(self.body_configs)
-        self.body_replica = np.zeros(self.count, dtype=np.int32) if body_replica is None else np.asarray(body_replica)
+        self.body_replica = np.asarray(body_replica)
         self.first_bce = markers.count - markers.bodies.count
         fluid_density = config.fluid.density
         body_force = np.asarray(config.body_force)

@@ -45,7 +45,7 @@ class Integrator:
         m, g, p = self.m, self.cells.grid, self.params
         self._launch(sph.equation_of_state, [m.kind, m.rho, p, m.pressure])
         self._launch(sph.extrapolate_boundary,
-                     [g, m.x, m.replica, m.v, m.rho, m.kind, m.boundary_accel, p, m.pressure, m.rho])
+                     [g, m.x, m.replica, m.rho, m.kind, m.boundary_accel, p, m.pressure, m.rho])
 
     def evaluate_rates(self) -> None:
         """drho/dt, dv/dt and the XSPH transport velocity of the current state."""

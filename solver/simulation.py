@@ -145,8 +145,8 @@ class BatchedSimulation:
         walls = wall_geometry(self.config)
         bodies = [b for c in configs for b in c.bodies]
         body_replica = np.repeat(np.arange(len(configs), dtype=np.int32), [len(c.bodies) for c in configs])
-        self.bodies = (BodySystem(self.config, markers, walls, self.device, bodies=bodies, body_replica=body_replica,
-                                  replicas=len(configs)) if bodies else None)
+        self.bodies = BodySystem(self.config, markers, walls, self.device, bodies, body_replica, len(configs)) \
+            if bodies else None
         self.active = wp.ones(len(configs), dtype=wp.int32, device=self.device)
         self.failures: list[SimulationDiverged | None] = [None] * len(configs)
         self.integrator = Integrator(self.markers, self.cells, sph_params(self.config), walls, self.device,
@@ -170,10 +170,6 @@ class BatchedSimulation:
     def running(self) -> list[int]:
         """The replicas that have not failed."""
         return [r for r, f in enumerate(self.failures) if f is None]
-
-    def replica_state(self, replica: int) -> dict[str, np.ndarray]:
-        """Host copies of every marker array of one replica, in its own initial marker order."""
-        return {k: v[self.layout.markers[replica]] for k, v in self.markers.to_numpy().items()}
 
     # ---------------------------------------------------------------- stepping
     def step(self, dt: float | None = None) -> None:

@@ -103,7 +103,6 @@ def equation_of_state(kind: wp.array(dtype=wp.int32), rho: wp.array(dtype=float)
 
 @wp.kernel
 def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
-                         v: wp.array(dtype=wp.vec3),
                          rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                          boundary_accel: wp.array(dtype=wp.vec3), params: SPHParams,
                          pressure: wp.array(dtype=float), density: wp.array(dtype=float)):

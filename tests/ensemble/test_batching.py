@@ -67,7 +67,7 @@ def test_campaign_runs_share_a_batch_only_where_their_batch_keys_agree(tiny, bud
 
 
 def test_an_error_that_stops_a_whole_batch_fails_each_of_its_runs_and_raises_nothing(tiny):
-    from ensemble.task import run_batch, run_task
+    from ensemble.task import run_batch
 
     a, b = expand(load_campaign(tiny(replicas=1, extra=SWEPT)))  # two batch keys: they cannot share a batch
     results = run_batch([("a", a.config.to_json()), ("b", b.config.to_json())], device="cpu")
@@ -80,6 +80,6 @@ def test_an_error_that_stops_a_whole_batch_fails_each_of_its_runs_and_raises_not
     (bad,) = run_batch([("c", "{not json")], device="cpu")
     assert bad.error.startswith("JSONDecodeError: ")
 
-    one = run_task("a", a.config.to_json(), device="cpu")  # a batch of one
+    (one,) = run_batch([("a", a.config.to_json())], device="cpu")  # a batch of one
     assert one.error is None and one.summary["batch_size"] == 1 and one.summary["markers"] == 1134
     assert one.summary["steps"] == one.dataset.attrs["steps"] and one.summary["device"] == "cpu"
