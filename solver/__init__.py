@@ -20,11 +20,13 @@ from .config import (
     SimulationConfig,
     TimeConfig,
 )
+from .checkpoint import CheckpointMismatch
 from .dimensionless import body_force_for_reynolds, laminar_max_velocity, laminar_mean_velocity, reynolds_number
 from .simulation import BatchedSimulation, Simulation, SimulationDiverged, batch_key
 
 __all__ = [
     "BodyConfig", "BoxDomain", "ChannelDomain", "DuctDomain", "FluidConfig", "HealthConfig", "PipeDomain",
     "SimulationConfig", "TimeConfig", "Simulation", "SimulationDiverged", "BatchedSimulation", "batch_key",
+    "CheckpointMismatch",
     "body_force_for_reynolds", "laminar_max_velocity", "laminar_mean_velocity", "reynolds_number",
 ]

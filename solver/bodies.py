@@ -17,6 +17,11 @@ from .state import DeviceMarkers
 MOTION_CODES = {"free": 0, "no_rotation": 1, "fixed": 2}
 SHAPE_CODES = {"sphere": 0, "ellipsoid": 1, "cylinder": 2}
 
+#: What a checkpoint keeps of the bodies: the state, the last stage's accelerations (the next step
+#: places BCE markers with them) and loads (samples report them).
+CHECKPOINT_STATE = ("position", "wraps", "velocity", "orientation", "omega", "accel", "alpha", "force", "torque",
+                    "lub_force")
+
 #: Step used to differentiate the initial flow for the bodies' initial angular velocity [fraction of dx].
 _VORTICITY_STEP = 0.5
 
@@ -194,6 +199,15 @@ class BodySystem:
         wp.launch(lk.sphere_lubrication, dim=self.count, device=self.device, inputs=[
             grid, self.walls, self.replica, self.shape, self.radii, self.position, self.velocity, self.count,
             cfg.lubrication_range, cfg.fluid.viscosity, self.lub_force])
+
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        """Host copies of the bodies' state and of the loads the next step and samples read."""
+        return {name: getattr(self, name).numpy() for name in CHECKPOINT_STATE}
+
+    def restore(self, arrays: dict[str, np.ndarray]) -> None:
+        """Assigns the arrays of ``checkpoint_arrays`` back."""
+        for name in CHECKPOINT_STATE:
+            getattr(self, name).assign(arrays[name])
 
     def save_start(self) -> None:
         for name, copy in self.start_state.items():

@@ -72,6 +72,28 @@ class Recorder:
             bodies=bodies,
         ))
 
+    #: Scalar series of a sample, as ``to_arrays`` stores them.
+    SERIES = ("time", "step", "time_step", "kinetic_energy", "max_density_deviation")
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The samples so far as arrays with the sample along axis 0 ("bodies.KEY" for body data), for a checkpoint."""
+        out = {key: np.array([r[key] for r in self.rows]) for key in self.SERIES}
+        out["velocity_profile"] = np.array([r["velocity_profile"] for r in self.rows]).reshape(-1, len(self.centres))
+        if self.rows and self.rows[0]["bodies"] is not None:
+            for key in self.rows[0]["bodies"]:
+                out[f"bodies.{key}"] = np.stack([r["bodies"][key] for r in self.rows])
+        return out
+
+    def restore(self, arrays: dict[str, np.ndarray]) -> None:
+        """Replaces the samples by those of ``to_arrays``."""
+        body_keys = [k for k in arrays if k.startswith("bodies.")]
+        self.rows = []
+        for k in range(len(arrays["time"])):
+            row = {key: arrays[key][k].item() for key in self.SERIES}
+            row["velocity_profile"] = arrays["velocity_profile"][k]
+            row["bodies"] = {key[len("bodies."):]: arrays[key][k] for key in body_keys} if body_keys else None
+            self.rows.append(row)
+
     def _analytic_profile(self, times: np.ndarray) -> np.ndarray | None:
         centres = np.zeros((len(self.centres), 3))
         if isinstance(self.config.domain, DuctDomain):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import platform
 import time as wallclock
 from dataclasses import dataclass
@@ -12,6 +13,7 @@ import numpy as np
 import warp as wp
 import xarray as xr
 
+from . import checkpoint as ckpt
 from . import dimensionless
 from .config import CELL_MARGIN, BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
 from .geometry import FLUID, build_markers, stack_replicas
@@ -154,8 +156,12 @@ class BatchedSimulation:
         if self.bodies:
             self.bodies.place_markers(self.markers, self.cells.grid)
         self._stats = wp.zeros((len(configs), 5), dtype=float, device=self.device)
+        self.recorders = [Recorder(c) for c in configs]
+        self.samples_taken = 0
         self.time = 0.0
         self.step_count = 0
+        self.previous_wall_time = 0.0  # stepping time of the sessions before the checkpoint it resumed from [s]
+        self.restarts = 0
         self.limits = step_limits(self.config, 0.0, float(np.linalg.norm(self.config.body_force)))
         self.dt = self.config.time.fixed_time_step or self.limits.stable
 
@@ -254,38 +260,46 @@ class BatchedSimulation:
             times.append(t_cfg.end_time)
         return times
 
-    def _sample(self, recorders) -> None:
+    def _sample(self) -> None:
         state = self.markers.to_numpy()
         bodies = self.bodies.sample() if self.bodies else None
+        self.samples_taken += 1
         for r in self.running():
             own = self.layout.bodies[r]
-            recorders[r].sample(time=self.time, step=self.step_count, time_step=self.dt,
+            self.recorders[r].sample(time=self.time, step=self.step_count, time_step=self.dt,
                                 state={k: v[self.layout.markers[r]] for k, v in state.items()},
                                 bodies={k: v[own.start:own.stop] for k, v in bodies.items()} if len(own) else None)
 
-    def run(self, observer: Callable[["BatchedSimulation"], None] | None = None) -> list:
+    def run(self, observer: Callable[["BatchedSimulation"], None] | None = None, *,
+            checkpoint: str | os.PathLike | None = None, checkpoint_interval: float = 600.0) -> list:
         """Advances every replica to the end time, sampling every ``sample_interval``.
 
         Returns, per config, its dataset or the SimulationDiverged that stopped it. observer:
-        called with the simulation at every sample time (after the sample is taken).
+        called with the simulation at every sample time (after the sample is taken). checkpoint:
+        a file to write the whole state to (``save_checkpoint``) at the first health check after
+        every ``checkpoint_interval`` seconds of wall time; ``load_checkpoint`` resumes from it.
+        A run resumed from a checkpoint counts the steps and stepping time of every session.
         """
         end = self.config.time.end_time
-        recorders = [Recorder(c) for c in self.configs]
-        start = wallclock.perf_counter()
-        start_step = self.step_count
-        for target in self._sample_times():
+        start = last_save = wallclock.perf_counter()
+        control = self.config.time.control_interval
+        for target in self._sample_times()[self.samples_taken:]:
             while target - self.time > 1e-9 * end and self.running():
                 self.step(min(self.dt, target - self.time))
+                if (checkpoint is not None and self.step_count % control == 0
+                        and wallclock.perf_counter() - last_save >= checkpoint_interval):
+                    wp.synchronize_device(self.device)
+                    self.save_checkpoint(checkpoint, wall_time=self.previous_wall_time + wallclock.perf_counter() - start)
+                    last_save = wallclock.perf_counter()
             if not self.running():
                 break
             self.time = max(self.time, target)
-            self._sample(recorders)
+            self._sample()
             if observer is not None:
                 observer(self)
         wp.synchronize_device(self.device)
-        wall = wallclock.perf_counter() - start
-        steps = self.step_count - start_step
-        rate = self.marker_count * EVALUATIONS_PER_STEP * steps / wall if wall > 0 else 0.0
+        wall = self.previous_wall_time + wallclock.perf_counter() - start
+        rate = self.marker_count * EVALUATIONS_PER_STEP * self.step_count / wall if wall > 0 else 0.0
         results = []
         for r, config in enumerate(self.configs):
             if self.failures[r] is not None:
@@ -299,15 +313,61 @@ class BatchedSimulation:
                 host=platform.node(),
                 fluid_markers=self.replica_fluid_counts[r],
                 boundary_markers=self.replica_marker_counts[r] - self.replica_fluid_counts[r],
-                steps=steps,
+                steps=self.step_count,
                 wall_time=wall,
+                restarts=self.restarts,
                 batch_size=self.replica_count,
                 batch_markers=self.marker_count,
                 marker_evaluations_per_second=rate,
                 warp_version=wp.__version__,
             )
-            results.append(recorders[r].dataset(attrs))
+            results.append(self.recorders[r].dataset(attrs))
         return results
+
+    # ---------------------------------------------------------------- checkpoints
+    def save_checkpoint(self, path: str | os.PathLike, *, wall_time: float | None = None) -> None:
+        """Writes the whole state of the batch to ``path`` (solver.checkpoint). wall_time: stepping
+        time so far [s] (default: that of the sessions before this one)."""
+        arrays = ckpt.prefixed("markers", self.markers.checkpoint_arrays())
+        if self.bodies:
+            arrays.update(ckpt.prefixed("bodies", self.bodies.checkpoint_arrays()))
+        for r, recorder in enumerate(self.recorders):
+            arrays.update(ckpt.prefixed(f"samples{r}", recorder.to_arrays()))
+        meta = dict(
+            configs=[c.to_json(sort_keys=True) for c in self.configs], markers=self.marker_count,
+            time=self.time, step=self.step_count, dt=self.dt, samples_taken=self.samples_taken,
+            limits=[self.limits.acoustic, self.limits.viscous, self.limits.force],
+            failures=[None if f is None else [f.time, f.step, f.cause] for f in self.failures],
+            wall_time=self.previous_wall_time if wall_time is None else wall_time, restarts=self.restarts,
+        )
+        ckpt.write(path, meta, arrays)
+
+    def load_checkpoint(self, path: str | os.PathLike) -> None:
+        """Restores the state ``save_checkpoint`` wrote to ``path``; ``run()`` then goes on from there.
+
+        Raises CheckpointMismatch, leaving this simulation as it was, if the file was written for
+        other configs (in another order) or another marker layout.
+        """
+        meta, arrays = ckpt.read(path)
+        if meta["configs"] != [c.to_json(sort_keys=True) for c in self.configs]:
+            raise ckpt.CheckpointMismatch(f"checkpoint {path} was written for other runs than these "
+                                          f"{self.replica_count}; delete it to start them afresh")
+        markers = ckpt.unprefixed("markers", arrays)
+        if meta["markers"] != self.marker_count or len(markers["x"]) != self.marker_count:
+            raise ckpt.CheckpointMismatch(f"checkpoint {path} holds {meta['markers']} markers, these runs have "
+                                          f"{self.marker_count} (another solver version?); delete it to start afresh")
+        self.markers.restore(markers)
+        if self.bodies:
+            self.bodies.restore(ckpt.unprefixed("bodies", arrays))
+        for r, recorder in enumerate(self.recorders):
+            recorder.restore(ckpt.unprefixed(f"samples{r}", arrays))
+        self.time, self.step_count, self.dt = meta["time"], meta["step"], meta["dt"]
+        self.samples_taken = meta["samples_taken"]
+        self.limits = StepLimits(*meta["limits"])
+        self.failures = [None if f is None else SimulationDiverged(*f) for f in meta["failures"]]
+        self.active.assign(np.array([f is None for f in self.failures], dtype=np.int32))
+        self.previous_wall_time = meta["wall_time"]
+        self.restarts = meta["restarts"] + 1
 
 
 class Simulation(BatchedSimulation):
@@ -352,9 +412,10 @@ class Simulation(BatchedSimulation):
         v[fluid] = velocities[ids[fluid]]
         self.markers.v.assign(v)
 
-    def run(self, observer: Callable[["Simulation"], None] | None = None) -> xr.Dataset:
+    def run(self, observer: Callable[["Simulation"], None] | None = None, **checkpointing) -> xr.Dataset:
         """Advances to the end time, sampling every ``sample_interval``; returns the observables.
 
-        observer: called with the simulation at every sample time (after the sample is taken).
+        observer: called with the simulation at every sample time (after the sample is taken);
+        checkpointing: ``checkpoint`` and ``checkpoint_interval`` as for BatchedSimulation.run.
         """
-        return super().run(observer)[0]
+        return super().run(observer, **checkpointing)[0]

@@ -13,6 +13,11 @@ from .kernels.neighbours import gather
 #: Attributes that follow a marker when the arrays are reordered by cell.
 SORTED_FIELDS = ("x", "v", "rho", "mass", "kind", "replica", "marker_id", "surface_normal", "surface_depth")
 
+#: What a checkpoint keeps: the sorted fields and the pressure, which a sample taken on resuming,
+#: before any step, reports. Everything else is rewritten by the next step before it is read
+#: (checkpoints are written just after a health check, which reads dv/dt).
+CHECKPOINT_FIELDS = SORTED_FIELDS + ("pressure",)
+
 
 @dataclass
 class DeviceMarkers:
@@ -98,6 +103,15 @@ class DeviceMarkers:
             spare = self.scratch[field.dtype]
             wp.launch(gather, dim=self.count, inputs=[field, order, spare], device=field.device)
             wp.copy(field, spare)
+
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        """Host copies of CHECKPOINT_FIELDS in the current (cell-sorted) order."""
+        return {name: getattr(self, name).numpy() for name in CHECKPOINT_FIELDS}
+
+    def restore(self, arrays: dict[str, np.ndarray]) -> None:
+        """Assigns the arrays of ``checkpoint_arrays`` back (shapes checked by the caller)."""
+        for name in CHECKPOINT_FIELDS:
+            getattr(self, name).assign(arrays[name])
 
     def to_numpy(self) -> dict[str, np.ndarray]:
         """Host copies of the persistent state and the pressure, in the initial marker order (by

@@ -1,0 +1,57 @@
+"""Checkpoint files: a batch's whole state in one .npz, so that a run cut short resumes where it stopped.
+
+A checkpoint holds every array the next step reads (the markers in their current, cell-sorted
+order, the bodies' state and loads), the clock (time, step, time step), which replicas failed, and
+the samples taken so far; restoring it and running on gives the results of an uninterrupted run
+bit for bit. The file is written under a temporary name and renamed, so one that exists is whole.
+Arrays are stored as plain .npy members and the metadata as a JSON string: nothing is pickled.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+#: Version of the layout below; a file of another version is refused.
+FORMAT_VERSION = 1
+
+
+class CheckpointMismatch(ValueError):
+    """A checkpoint file that does not belong to the simulation it is loaded into."""
+
+
+def write(path: str | Path, meta: dict, arrays: dict[str, np.ndarray]) -> None:
+    """Writes ``meta`` (JSON-able) and ``arrays`` to ``path`` atomically (temporary file, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        np.savez(f, meta=np.array(json.dumps({**meta, "format": FORMAT_VERSION})), **arrays)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def read(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
+    """The metadata and arrays of the checkpoint at ``path``; CheckpointMismatch if it is of another format."""
+    with np.load(path, allow_pickle=False) as data:
+        meta = json.loads(str(data["meta"]))
+        arrays = {name: data[name] for name in data.files if name != "meta"}
+    if meta.get("format") != FORMAT_VERSION:
+        raise CheckpointMismatch(f"checkpoint {path}: format {meta.get('format')}, this solver reads format "
+                                 f"{FORMAT_VERSION}; delete the file to start its runs afresh")
+    return meta, arrays
+
+
+def prefixed(prefix: str, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``arrays`` with their names as "prefix.name" (one namespace per part of the state)."""
+    return {f"{prefix}.{name}": value for name, value in arrays.items()}
+
+
+def unprefixed(prefix: str, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The arrays named "prefix.name", by name."""
+    start = f"{prefix}."
+    return {name[len(start):]: value for name, value in arrays.items() if name.startswith(start)}

@@ -1,0 +1,68 @@
+"""Checkpoints: a batch interrupted mid-run and resumed from its checkpoint ends exactly as the same
+batch run without interruption; a checkpoint of other runs is refused."""
+
+import numpy as np
+import pytest
+
+from solver import BatchedSimulation, CheckpointMismatch, SimulationDiverged, TimeConfig
+
+from .test_batch import DX, assert_same_run, channel, sphere
+
+
+class Interrupted(Exception):
+    """Stands for the process being killed."""
+
+
+def batch(device):
+    """Three replicas at an adaptive time step: a free sphere, a sphere pushed through the wall (it
+    fails at the first health check) and plain fluid."""
+    adaptive = TimeConfig(end_time=1e-2, sample_interval=2.5e-3, control_interval=4)
+    configs = [c.replace(time=adaptive) for c in (channel([sphere(5, 6)]), channel([sphere(6, 6)]), channel([]))]
+    sim = BatchedSimulation(configs, device=device)
+    x = sim.bodies.position.numpy()
+    x[sim.layout.bodies[1].start, 1] = 1.5 * DX
+    sim.bodies.position.assign(x)
+    return configs, sim
+
+
+def interrupt_after_samples(count):
+    def observer(sim):
+        if sim.samples_taken == count:
+            raise Interrupted
+    return observer
+
+
+def test_a_resumed_batch_ends_bit_for_bit_as_an_uninterrupted_one(device, tmp_path):
+    configs, reference = batch(device)
+    expected = reference.run()
+    assert isinstance(expected[1], SimulationDiverged) and expected[0].attrs["steps"] > 20
+
+    path = tmp_path / "batch.npz"
+    _, first = batch(device)
+    with pytest.raises(Interrupted):
+        first.run(interrupt_after_samples(3), checkpoint=path, checkpoint_interval=0.0)
+    assert path.exists() and not list(tmp_path.glob("*.tmp-*"))
+
+    resumed = BatchedSimulation(configs, device=device)
+    resumed.load_checkpoint(path)
+    assert 0 < resumed.time < 1e-2 and resumed.samples_taken >= 2 and resumed.running() == [0, 2]
+    results = resumed.run()
+    assert isinstance(results[1], SimulationDiverged)
+    assert (results[1].step, results[1].cause) == (expected[1].step, expected[1].cause)
+    for r in (0, 2):
+        assert_same_run(results[r], expected[r])
+        assert results[r].attrs["steps"] == expected[r].attrs["steps"]
+        assert (results[r].attrs["restarts"], expected[r].attrs["restarts"]) == (1, 0)
+        np.testing.assert_array_equal(results[r].time.values, expected[r].time.values)
+
+
+def test_a_checkpoint_of_other_runs_is_refused_and_changes_nothing(device, tmp_path):
+    configs, sim = batch(device)
+    path = tmp_path / "batch.npz"
+    sim.save_checkpoint(path)
+    other = BatchedSimulation(configs[::-1], device=device)
+    x = other.markers.x.numpy()
+    with pytest.raises(CheckpointMismatch, match="batch.npz was written for other runs"):
+        other.load_checkpoint(path)
+    assert other.step_count == 0 and other.samples_taken == 0
+    np.testing.assert_array_equal(other.markers.x.numpy(), x)
