@@ -14,6 +14,10 @@ from pathlib import Path
 
 from .batching import GPU_BATCH_MARKERS
 
+#: Default wall time between checkpoints of a batch [s]: an interrupted batch redoes at most this
+#: much, and a write (about 64 bytes a marker) costs well under a percent of it.
+CHECKPOINT_SECONDS = 600.0
+
 
 class UsageError(Exception):
     """Options that cannot work together; the message says what to change."""
@@ -98,7 +102,9 @@ def _run(args: argparse.Namespace) -> int:
     campaign, runs = _load(args)
     store = Store.for_campaign(args.root, campaign.name)
     batch_markers = default_budget(on_gpus()) if args.batch_markers is None else args.batch_markers
-    outcome = run_campaign(campaign, runs, store, factory, retries=args.retries, batch_markers=batch_markers)
+    interval = args.checkpoint_every or None
+    outcome = run_campaign(campaign, runs, store, factory, retries=args.retries, batch_markers=batch_markers,
+                           checkpoint_interval=interval)
     print(f"{campaign.name}: {outcome.done}/{outcome.total} done ({outcome.computed} computed now), "
           f"{outcome.failed} failed; store {store.directory}")
     if outcome.failed:
@@ -209,6 +215,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--batch-markers", type=int, default=None, metavar="N",
                      help="markers per batch of runs a worker advances together; 0 or 1: one run per batch "
                           f"(default: {GPU_BATCH_MARKERS} on GPUs, else 0)")
+    run.add_argument("--checkpoint-every", type=float, default=CHECKPOINT_SECONDS, metavar="SECONDS",
+                     help="wall time between checkpoints of a batch in progress, from which an interrupted "
+                          f"pinch run resumes it; 0: none (default: {CHECKPOINT_SECONDS:g})")
     run.set_defaults(handler=_run)
 
     status = commands.add_parser("status", help="table of a campaign's runs: states, failures and their errors")
@@ -244,7 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    for option in ("retries", "workers", "batch_markers"):
+    for option in ("retries", "workers", "batch_markers", "checkpoint_every"):
         if (getattr(args, option, None) or 0) < 0:
             print(f"pinch: error: --{option.replace('_', '-')} must be >= 0", file=sys.stderr)
             return 2

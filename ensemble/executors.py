@@ -1,7 +1,7 @@
 """Executors: where runs are computed. ``local`` in this process; ``dask`` on dask.distributed workers.
 
-Both take batches of runs, ``submit_batch([(run_id, config_json), ...])``, computed together by one
-worker (``ensemble.task.run_batch``), and hand back the finished runs from ``wait(timeout)`` as
+Both take batches of runs, ``submit_batch([(run_id, config_json), ...], checkpoint)``, computed
+together by one worker (``ensemble.task.run_batch``, checkpointing as ``checkpoint`` says), and hand back the finished runs from ``wait(timeout)`` as
 ``TaskResult`` objects, one per run; a run that fails comes back with its error, never as an
 exception. ``capacity()`` counts batches at once.
 
@@ -20,7 +20,7 @@ import uuid
 from collections import deque
 from typing import Callable
 
-from .task import DEVICE_VARIABLE, TaskResult, describe_error, run_batch
+from .task import DEVICE_VARIABLE, Checkpointing, TaskResult, describe_error, run_batch
 
 #: A batch of runs: (run id, config JSON) pairs.
 Batch = list[tuple[str, str]]
@@ -31,19 +31,20 @@ class LocalExecutor:
 
     def __init__(self, device: str | None = None, task: Callable[..., list[TaskResult]] = run_batch):
         self.device, self.task = device, task
-        self.queue: deque[Batch] = deque()
+        self.queue: deque[tuple[Batch, Checkpointing | None]] = deque()
 
     def capacity(self) -> int:
         return 1
 
-    def submit_batch(self, items: Batch) -> None:
-        self.queue.append(list(items))
+    def submit_batch(self, items: Batch, checkpoint: Checkpointing | None = None) -> None:
+        self.queue.append((list(items), checkpoint))
 
     def wait(self, timeout: float) -> list[TaskResult]:
         """Runs the next queued batch to its end (``timeout`` does not apply in-process)."""
         if not self.queue:
             return []
-        return self.task(self.queue.popleft(), self.device)
+        items, checkpoint = self.queue.popleft()
+        return self.task(items, self.device, checkpoint)
 
     def close(self) -> None:
         self.queue.clear()
@@ -92,10 +93,10 @@ class DaskExecutor:
         """Batches the workers can run at once now (at least 1, so that a cluster still starting is waited for)."""
         return max(1, sum(self.client.nthreads().values()))
 
-    def submit_batch(self, items: Batch) -> None:
+    def submit_batch(self, items: Batch, checkpoint: Checkpointing | None = None) -> None:
         run_ids = [run_id for run_id, _ in items]
         key = f"pinch-{run_ids[0]}-x{len(run_ids)}-{uuid.uuid4().hex[:8]}"
-        self.futures[self.client.submit(self.task, list(items), key=key, pure=False)] = run_ids
+        self.futures[self.client.submit(self.task, list(items), None, checkpoint, key=key, pure=False)] = run_ids
 
     def wait(self, timeout: float) -> list[TaskResult]:
         """The runs of the batches that finish within ``timeout`` seconds (at least one batch, unless the time runs out)."""

@@ -7,7 +7,10 @@ left "running" by a manager that died, a pending run, and a failed run are run a
 every ``pinch run``. Runs are submitted in batches (ensemble.batching) of at most
 ``batch_markers`` markers, as many batches in flight as the executor has capacity; a failed run
 goes back into the queue alone and joins a later batch of its key. Results are written by this
-process only (workers return them), under a temporary name then renamed.
+process only (workers return them), under a temporary name then renamed. With a checkpoint
+interval, each batch's worker keeps a checkpoint in the store (Store.checkpoint_path): the same
+batch formed again after an interruption resumes from it; it is deleted once the batch is back,
+and every checkpoint once the campaign is done.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from __future__ import annotations
 import sys
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 from .batching import run_queue
@@ -24,7 +28,7 @@ from .lock import ManagerLock
 from .progress import Progress
 from .schema import Campaign
 from .store import RunStatus, Store
-from .task import TaskResult
+from .task import Checkpointing, TaskResult
 
 
 @dataclass(frozen=True)
@@ -57,6 +61,7 @@ def _repair(store: Store, run_id: str, status: RunStatus) -> None:
     status.versions = {"pinch": a.get("pinch_version"), "warp": a.get("warp_version"), "numpy": a.get("numpy_version")}
     status.git_commit = a.get("git_commit")
     status.batch_size = int(a["batch_size"]) if "batch_size" in a else None
+    status.restarts = int(a["restarts"]) if "restarts" in a else None
     store.set_status(run_id, status)
 
 
@@ -70,10 +75,11 @@ def result_attributes(campaign: Campaign, run: Run, summary: dict) -> dict:
 
 def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_factory: Callable[[], object],
                  retries: int = 2, say: Callable[[str], None] = _say, progress: Progress | None = None,
-                 batch_markers: int = 0) -> Outcome:
+                 batch_markers: int = 0, checkpoint_interval: float | None = None) -> Outcome:
     """Runs every run of ``campaign`` not yet done into ``store``, in batches of at most ``batch_markers``
-    markers (0 or 1: one run per batch); ``executor_factory`` is called only if there is work. Raises
-    LockHeld if another manager drives the store."""
+    markers (0 or 1: one run per batch), each batch checkpointed every ``checkpoint_interval``
+    seconds of wall time (None: never); ``executor_factory`` is called only if there is work.
+    Raises LockHeld if another manager drives the store."""
     store.directory.mkdir(parents=True, exist_ok=True)
     with ManagerLock(store.directory) as lock:
         if lock.stale:
@@ -99,21 +105,28 @@ def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_fac
         left = ", ".join(f"{n} {state}" for state, n in sorted(redone.items()))
         say(f"{campaign.name}: {len(runs)} runs, {done} done" + (f", to run: {left}" if todo else ""))
         if not todo:
+            store.remove_checkpoints()
             return Outcome(total=len(runs), done=done, failed=0, computed=0)
         progress = progress or Progress(len(runs), already=done)
         executor = executor_factory()
         try:
-            return _drive(campaign, todo, store, executor, retries, progress, done, len(runs), batch_markers)
+            outcome = _drive(campaign, todo, store, executor, retries, progress, done, len(runs), batch_markers,
+                             checkpoint_interval)
         finally:
             executor.close()
+        if outcome.done == outcome.total:
+            store.remove_checkpoints()
+        return outcome
 
 
-def _drive(campaign, todo, store, executor, retries, progress, done, total, batch_markers) -> Outcome:
+def _drive(campaign, todo, store, executor, retries, progress, done, total, batch_markers,
+           checkpoint_interval) -> Outcome:
     queue = run_queue(batch_markers, MarkerCounts())
     for run in todo:
         queue.put(run)
     in_flight: dict[str, tuple[Run, int]] = {}  # run id -> the run and its batch's number
     batches_left: Counter = Counter()           # batch number -> its runs not back yet
+    checkpoints: dict[int, Checkpointing] = {}  # batch number -> its checkpoint
     submitted = 0
     tries: Counter = Counter()
     failed = computed = 0
@@ -128,13 +141,19 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
                     tries[run.id] += 1
                     in_flight[run.id] = (run, submitted)
                 batches_left[submitted] = len(batch)
+                checkpoint = None
+                if checkpoint_interval is not None:
+                    checkpoint = Checkpointing(str(store.checkpoint_path([run.id for run in batch])), checkpoint_interval)
+                    checkpoints[submitted] = checkpoint
                 submitted += 1
-                executor.submit_batch([(run.id, run.config.to_json()) for run in batch])
+                executor.submit_batch([(run.id, run.config.to_json()) for run in batch], checkpoint)
             for result in executor.wait(timeout=1.0):
                 run, number = in_flight.pop(result.run_id)
                 batches_left[number] -= 1
                 if not batches_left[number]:
                     del batches_left[number]
+                    if number in checkpoints:
+                        Path(checkpoints.pop(number).path).unlink(missing_ok=True)
                 if _record(campaign, run, result, store):
                     done += 1
                     computed += 1

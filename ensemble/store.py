@@ -1,6 +1,7 @@
 """The run store on disk (docs/data-format.md): one campaign directory, its manifest and its runs.
 
-``<root>/<campaign>/campaign.toml, manifest.json, runs/<id>/config.json, status.json, result.nc``.
+``<root>/<campaign>/campaign.toml, manifest.json, runs/<id>/config.json, status.json, result.nc``,
+and ``checkpoints/<batch>.npz`` for batches in progress (solver.checkpoint).
 Every file is written under a temporary name and renamed into place, so a file that exists is
 complete; result.nc exists only for a finished run. Runs are keyed by the hash of their config,
 so the directory keeps every run ever expanded into it and the manifest lists the runs of the
@@ -10,6 +11,7 @@ results again).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from dataclasses import asdict, dataclass, field
@@ -30,7 +32,8 @@ def default_root() -> Path:
 @dataclass
 class RunStatus:
     """status.json of one run (docs/data-format.md). Times in seconds; ``updated`` is UTC ISO 8601;
-    ``batch_size``: runs in the batch of the last attempt (its wall_time is the batch's)."""
+    ``batch_size``: runs in the batch of the last attempt (its wall_time is the batch's); ``restarts``:
+    how often that attempt resumed from a checkpoint."""
 
     state: str = "pending"
     attempts: int = 0
@@ -45,6 +48,7 @@ class RunStatus:
     versions: dict[str, str | None] = field(default_factory=dict)
     git_commit: str | None = None
     batch_size: int | None = None
+    restarts: int | None = None
     updated: str | None = None
 
     @classmethod
@@ -97,6 +101,19 @@ class Store:
 
     def result_path(self, run_id: str) -> Path:
         return self.run_dir(run_id) / "result.nc"
+
+    def checkpoint_path(self, run_ids: list[str]) -> Path:
+        """The checkpoint file of the batch of ``run_ids`` (in order): the same batch formed again
+        after an interruption finds it."""
+        digest = hashlib.sha1("\n".join(run_ids).encode("utf-8")).hexdigest()[:16]
+        return self.directory / "checkpoints" / f"batch-{digest}.npz"
+
+    def remove_checkpoints(self) -> int:
+        """Deletes every checkpoint (once the campaign is done, none can be resumed); returns how many."""
+        left = list((self.directory / "checkpoints").glob("*.npz*"))
+        for path in left:
+            path.unlink(missing_ok=True)
+        return len(left)
 
     # ------------------------------------------------------------ the expansion
     def prepare(self, campaign_text: str, manifest: dict[str, Any], configs: dict[str, str]) -> dict[str, Any] | None:

@@ -1,10 +1,12 @@
 """Runs as an executor's worker performs them: a batch of configs in, each run's dataset and summary out.
 
 ``run_batch`` advances the runs of one batch together in one ``solver.BatchedSimulation``
-(a lone run is a batch of one). The task never raises for a run that fails: a replica that
+(a lone run is a batch of one). Given a ``Checkpointing``, it resumes from the batch's checkpoint
+file if one is there and writes it as it goes, so a batch cut short (a killed manager or worker,
+a pre-empted node) loses at most the interval. The task never raises for a run that fails: a replica that
 diverges fails alone, an exception that stops the whole batch (a CUDA error, a bad config) fails
 each of its runs, and each failure comes back as its error text, data the manager records. The
-worker touches no files; the manager writes the store. Warp is imported and initialised here, in
+worker touches no file but the checkpoint; the manager writes the store. Warp is imported and initialised here, in
 the worker, never in the manager (a dask worker is a fresh process: CUDA is never initialised
 before a fork).
 """
@@ -19,6 +21,14 @@ from typing import Any
 
 #: Environment variable a worker process reads for its device ("cpu", "cuda:0"); unset: the solver's default.
 DEVICE_VARIABLE = "PINCH_DEVICE"
+
+
+@dataclass(frozen=True)
+class Checkpointing:
+    """Where a batch keeps its checkpoint (a path the worker can write) and the wall time between writes [s]."""
+
+    path: str
+    interval: float
 
 
 @dataclass
@@ -39,12 +49,16 @@ def describe_error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {message}{where}"
 
 
-def run_batch(items: list[tuple[str, str]], device: str | None = None) -> list[TaskResult]:
+def run_batch(items: list[tuple[str, str]], device: str | None = None,
+              checkpoint: Checkpointing | None = None) -> list[TaskResult]:
     """Runs the SimulationConfigs of ``items`` (run id, config JSON) as one batch on ``device`` (None:
     $PINCH_DEVICE, else the solver's default); one TaskResult per item, in order.
 
-    Every summary's wall_time [s] is the batch's, set-up and run (the datasets' own wall_time, the
-    stepping only); markers are the run's own; batch_size counts the runs of the batch.
+    Every summary's wall_time [s] is the batch's, set-up and run, plus the stepping time of earlier
+    attempts it resumed from (the datasets' own wall_time: the stepping only); markers are the
+    run's own; batch_size counts the runs of the batch; restarts, the checkpoints it resumed from.
+    A checkpoint that does not belong to the batch (solver.CheckpointMismatch) is deleted and the
+    batch starts afresh.
     """
     from . import provenance
 
@@ -56,12 +70,22 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None) -> list[T
     try:
         import warp
 
-        from solver import BatchedSimulation, SimulationConfig, SimulationDiverged
+        from solver import BatchedSimulation, CheckpointMismatch, SimulationConfig, SimulationDiverged
 
         sim = BatchedSimulation([SimulationConfig.from_json(config_json) for _, config_json in items], device=device)
         shared.update(device=sim.device, device_name=warp.get_device(sim.device).name)
         markers = list(sim.replica_marker_counts)
-        outcomes = sim.run()
+        if checkpoint is None:
+            outcomes = sim.run()
+        else:
+            if os.path.exists(checkpoint.path):
+                try:
+                    sim.load_checkpoint(checkpoint.path)
+                except CheckpointMismatch:
+                    os.remove(checkpoint.path)
+            outcomes = sim.run(checkpoint=checkpoint.path, checkpoint_interval=checkpoint.interval)
+        start -= sim.previous_wall_time
+        shared["restarts"] = sim.restarts
     except Exception as exc:  # noqa: BLE001 - any failure of a batch is recorded for each of its runs, never raised
         error, wall = describe_error(exc), time.perf_counter() - start
         summaries = [{**shared, "wall_time": wall} for _ in items]

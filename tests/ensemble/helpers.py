@@ -12,10 +12,10 @@ from ensemble.task import run_batch
 DIE_FLAG = "PINCH_TEST_DIE_FLAG"
 
 
-def die_once(items: list[tuple[str, str]], device: str | None = None):
+def die_once(items: list[tuple[str, str]], device: str | None = None, checkpoint=None):
     """Kills its own worker process the first time (as the OOM killer or a crashed driver would), then runs the batch."""
     flag = Path(os.environ[DIE_FLAG])
     if not flag.exists():
         flag.write_text("died once")
         os.kill(os.getpid(), signal.SIGKILL)
-    return run_batch(items, device)
+    return run_batch(items, device, checkpoint)

@@ -57,13 +57,15 @@ if __name__ == "__main__":
     campaign = load_campaign(sys.argv[1])
     runs = expand(campaign)
     outcome = run_campaign(campaign, runs, Store.for_campaign(sys.argv[2], campaign.name),
-                           lambda: DaskExecutor(cpu_workers=2), say=lambda m: None, batch_markers=int(sys.argv[3]))
+                           lambda: DaskExecutor(cpu_workers=2), say=lambda m: None, batch_markers=int(sys.argv[3]),
+                           checkpoint_interval=1e-6)
     print(json.dumps({"done": outcome.done, "warp_initialised_here": context.runtime is not None}))
 """
 
 
 def test_local_and_dask_executors_complete_a_campaign_with_identical_results(tiny, tmp_path):
-    """Locally one run at a time; on two dask workers in batches of two runs (2 x 1134 markers)."""
+    """Locally one run at a time; on two dask workers in batches of two runs (2 x 1134 markers),
+    asked to checkpoint at every health check (none is left at the end)."""
     path = tiny(replicas=8)
     outcome, local_store, runs = run(path, tmp_path / "local", lambda: LocalExecutor(device="cpu"))
     assert (outcome.total, outcome.done, outcome.failed, outcome.computed) == (8, 8, 0, 8)
@@ -77,6 +79,7 @@ def test_local_and_dask_executors_complete_a_campaign_with_identical_results(tin
     assert report == {"done": 8, "warp_initialised_here": False}  # the dask manager never touched a device
 
     dask_store = Store.for_campaign(tmp_path / "dask", "tiny")
+    assert not list(dask_store.directory.glob("checkpoints/*"))
     local, remote = datasets(local_store, runs), datasets(dask_store, runs)
     for run_id, ds in local.items():
         for name in ds.data_vars:
@@ -159,6 +162,38 @@ def test_killed_manager_resumes_without_recomputing_or_partial_files(tiny, tmp_p
     for run_id, before in finished.items():  # nothing finished was recomputed
         after = os.stat(store.result_path(run_id))
         assert (after.st_ino, after.st_mtime_ns) == (before.st_ino, before.st_mtime_ns)
+
+
+def test_an_interrupted_batch_resumes_from_its_checkpoint_with_the_uninterrupted_results(tiny, tmp_path):
+    """The manager is killed once its batch of two has written a checkpoint; the next pinch run
+    resumes the batch from it (restarts = 1) and stores exactly the results of a run never
+    interrupted; no checkpoint is left behind."""
+    path = tiny(replicas=2, end_time=2.0, sample_interval=0.5)
+    campaign = load_campaign(path)
+    runs = expand(campaign)
+    _, reference, _ = run(path, tmp_path / "reference", lambda: LocalExecutor(device="cpu"), batch_markers=10**6)
+    root = tmp_path / "store"
+    store = Store.for_campaign(root, "tiny")
+    checkpoint = store.checkpoint_path([r.id for r in runs])
+    options = ("--root", str(root), "--device", "cpu", "--batch-markers", str(10**6), "--checkpoint-every", "1e-6")
+    manager = pinch("run", str(path), *options)
+    wait_for(checkpoint.exists)
+    manager.send_signal(signal.SIGKILL)
+    manager.wait()
+    assert not any(store.has_result(r.id) for r in runs), "the batch finished before the kill: make the runs longer"
+
+    again = pinch("run", str(path), *options)
+    _, err = again.communicate(timeout=300)
+    assert again.returncode == 0, err
+    resumed, expected = datasets(store, runs), datasets(reference, runs)
+    for r in runs:
+        a, b = resumed[r.id], expected[r.id]
+        for name in b.variables:
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+        assert (a.attrs["restarts"], b.attrs["restarts"], a.attrs["steps"]) == (1, 0, b.attrs["steps"])
+        s = store.status(r.id)
+        assert (s.state, s.attempts, s.restarts) == ("done", 2, 1)
+    assert not list(checkpoint.parent.iterdir())
 
 
 def test_a_result_whose_status_was_not_written_counts_as_done(tiny, tmp_path):
