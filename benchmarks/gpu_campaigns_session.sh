@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # The paper's campaigns at their gpu scale on the GPU host, through the dask executor (one GPU
-# worker, runs packed into batches), then the run stores as runs.tgz under $OUT for `pinch collect`
-# and `pinch report` elsewhere. The campaigns run one after another until the time budget (first
-# argument, seconds) is spent; a campaign cut short resumes on the next call if runs/ is carried.
+# worker, runs packed into batches), then the run stores (results and statuses, no checkpoints)
+# as runs.tgz under $OUT for `pinch collect` and `pinch report` elsewhere. The campaigns run one
+# after another until the time budget (first argument, seconds) is spent; the store lives in
+# $PINCH_RUNS (default /tmp/pinch-runs, which a warm machine keeps between calls) and batches
+# checkpoint every minute, so a campaign cut short resumes on the next call where it stopped.
 #   bash benchmarks/gpu_campaigns_session.sh 500 poiseuille_transient cylinder_2d ...
 set -o pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 out=${OUT:-out}; mkdir -p "$out"
+root=${PINCH_RUNS:-/tmp/pinch-runs}
 budget=$1; shift
 deadline=$((SECONDS + budget))
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$out/gpu.txt"
@@ -14,9 +17,10 @@ for campaign in "$@"; do
   left=$((deadline - SECONDS))
   [ "$left" -gt 20 ] || { echo "$campaign: no time left" | tee -a "$out/campaigns.txt"; continue; }
   start=$SECONDS
-  timeout "$left" python -m ensemble.cli run "campaigns/$campaign.toml" --scale gpu --executor dask --gpus 0 \
-    --root runs 2>&1 | grep -v "CUDA warning" | tail -6 | tee -a "$out/campaigns.txt"
+  # SIGINT, so that the manager closes its dask cluster (no worker left on the GPU) and keeps the checkpoints
+  timeout -s INT -k 30 "$left" python -m ensemble.cli run "campaigns/$campaign.toml" --scale gpu --executor dask \
+    --gpus 0 --root "$root" --checkpoint-every 60 2>&1 | grep -v "CUDA warning" | tail -6 | tee -a "$out/campaigns.txt"
   echo "$campaign: exit ${PIPESTATUS[0]} after $((SECONDS - start)) s" | tee -a "$out/campaigns.txt"
 done
-for d in runs/*/; do python -m ensemble.cli status "$d" 2>&1 | tail -12; done > "$out/status.txt"
-tar -czf "$out/runs.tgz" runs
+for d in "$root"/*/; do python -m ensemble.cli status "$d" 2>&1 | tail -12; done > "$out/status.txt"
+tar -czf "$out/runs.tgz" --exclude=checkpoints -C "$(dirname "$root")" "$(basename "$root")"

@@ -259,6 +259,10 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     try:
         return args.handler(args)
+    except KeyboardInterrupt:
+        print("pinch: interrupted; runs in progress are pending again, and running the same command resumes "
+              "them (from their batch's checkpoint where one was written)", file=sys.stderr)
+        return 130
     except Exception as exc:
         from .lock import LockHeld
         from .tables import CampaignError
