@@ -5,7 +5,8 @@
 # after another until the time budget (first argument, seconds) is spent; the store lives in
 # $PINCH_RUNS (default /tmp/pinch-runs, which a warm machine keeps between calls) and batches
 # checkpoint every minute, so a campaign cut short resumes on the next call where it stopped.
-#   bash benchmarks/gpu_campaigns_session.sh 500 poiseuille_transient cylinder_2d ...
+# A campaign is named alone (its gpu scale) or as NAME:SCALE.
+#   bash benchmarks/gpu_campaigns_session.sh 500 poiseuille_transient cylinder_2d cylinder_2d:gpu_fine ...
 set -o pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 out=${OUT:-out}; mkdir -p "$out"
@@ -14,11 +15,13 @@ budget=$1; shift
 deadline=$((SECONDS + budget))
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$out/gpu.txt"
 for campaign in "$@"; do
+  name=${campaign%%:*}; scale=gpu
+  [ "$name" = "$campaign" ] || scale=${campaign#*:}
   left=$((deadline - SECONDS))
   [ "$left" -gt 20 ] || { echo "$campaign: no time left" | tee -a "$out/campaigns.txt"; continue; }
   start=$SECONDS
   # SIGINT, so that the manager closes its dask cluster (no worker left on the GPU) and keeps the checkpoints
-  timeout -s INT -k 30 "$left" python -m ensemble.cli run "campaigns/$campaign.toml" --scale gpu --executor dask \
+  timeout -s INT -k 30 "$left" python -m ensemble.cli run "campaigns/$name.toml" --scale "$scale" --executor dask \
     --gpus 0 --root "$root" --checkpoint-every 60 2>&1 | grep -v "CUDA warning" | tail -6 | tee -a "$out/campaigns.txt"
   echo "$campaign: exit ${PIPESTATUS[0]} after $((SECONDS - start)) s" | tee -a "$out/campaigns.txt"
 done

@@ -22,11 +22,12 @@ def scales(path: Path) -> list[str]:
     return sorted(tomllib.loads(path.read_text()).get("scale", {}))
 
 
-def test_every_study_of_the_paper_has_a_campaign_with_three_scales():
+def test_every_study_of_the_paper_has_a_campaign_with_the_three_scales():
+    """ci, gpu and paper at least (a study may add its own, e.g. cylinder_2d's gpu_fine)."""
     names = {p.stem for p in CAMPAIGNS}
     assert set(STUDIES) <= names
     for name in STUDIES:
-        assert scales(Path(__file__).parents[2] / "campaigns" / f"{name}.toml") == ["ci", "gpu", "paper"], name
+        assert {"ci", "gpu", "paper"} <= set(scales(Path(__file__).parents[2] / "campaigns" / f"{name}.toml")), name
 
 
 @pytest.mark.parametrize("path", CAMPAIGNS, ids=lambda p: p.stem)
@@ -34,7 +35,7 @@ def test_campaign_expands_at_every_scale_and_estimates(path):
     for scale in [None, *scales(path)]:
         runs = expand(load_campaign(path, scale))
         assert runs and len({r.id for r in runs}) == len(runs)
-        if scale in ("ci", "gpu"):
+        if scale != "paper":
             costs = estimate(runs, find_rate(rate=2e8))
             assert all(c.markers > 0 and c.steps > 0 for c in costs)
 
