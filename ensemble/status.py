@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from collections import Counter
+from datetime import datetime, timezone
 
 from .store import STATES, Store
 
@@ -28,7 +30,26 @@ def status_table(store: Store, runs: list[dict]) -> str:
         if s.error and s.state != "done":
             failures.append(f"{entry['id']} ({s.state}, {s.attempts} attempts): {s.error}")
     lines.append("totals: " + ", ".join(f"{counts[state]} {state}" for state in STATES))
+    lines.extend(checkpoint_lines(store))
     if failures:
         lines.append("errors:")
         lines.extend(f"  {line}" for line in failures)
     return "\n".join(lines)
+
+
+def checkpoint_lines(store: Store) -> list[str]:
+    """One line per checkpoint in the store: how far its batch had come when it was written."""
+    paths = sorted((store.directory / "checkpoints").glob("batch-*.npz"))
+    if not paths:
+        return []
+    from solver.checkpoint import read_meta
+
+    lines = ["checkpoints (batches in progress, resumed by the next pinch run):"]
+    for path in paths:
+        meta = read_meta(path)
+        end = json.loads(meta["configs"][0])["time"]["end_time"]
+        written = datetime.fromtimestamp(path.stat().st_mtime, timezone.utc).isoformat(timespec="seconds")
+        failed = sum(f is not None for f in meta["failures"])
+        lines.append(f"  {path.name}: {len(meta['configs'])} runs ({failed} failed) at t = {meta['time']:.4g} of "
+                     f"{end:.4g} s, step {meta['step']}, {meta['wall_time']:.0f} s of stepping; written {written}")
+    return lines

@@ -35,6 +35,12 @@ def write(path: str | Path, meta: dict, arrays: dict[str, np.ndarray]) -> None:
     os.replace(tmp, path)
 
 
+def read_meta(path: str | Path) -> dict:
+    """The metadata of the checkpoint at ``path`` alone (its arrays are not read)."""
+    with np.load(path, allow_pickle=False) as data:
+        return json.loads(str(data["meta"]))
+
+
 def read(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
     """The metadata and arrays of the checkpoint at ``path``; CheckpointMismatch if it is of another format."""
     with np.load(path, allow_pickle=False) as data:

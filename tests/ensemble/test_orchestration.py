@@ -18,6 +18,7 @@ from ensemble.executors import DaskExecutor, LocalExecutor
 from ensemble.expand import expand
 from ensemble.manager import run_campaign
 from ensemble.schema import load_campaign
+from ensemble.status import status_table
 from ensemble.store import Store
 
 from .conftest import REPO, pinch
@@ -50,6 +51,7 @@ from ensemble.executors import DaskExecutor
 from ensemble.expand import expand
 from ensemble.manager import run_campaign
 from ensemble.schema import load_campaign
+from ensemble.status import status_table
 from ensemble.store import Store
 from warp._src import context
 
@@ -181,6 +183,8 @@ def test_an_interrupted_batch_resumes_from_its_checkpoint_with_the_uninterrupted
     manager.send_signal(signal.SIGKILL)
     manager.wait()
     assert not any(store.has_result(r.id) for r in runs), "the batch finished before the kill: make the runs longer"
+    table = status_table(store, store.manifest()["runs"])
+    assert f"{checkpoint.name}: 2 runs (0 failed) at t = " in table and "of 2 s, step " in table
 
     again = pinch("run", str(path), *options)
     _, err = again.communicate(timeout=300)
