@@ -289,10 +289,10 @@ def stable_position(results):
             continue
         xs = [p for p, _ in points]
         ys = np.array([a.position for _, a in points])
-        below = np.nan_to_num(ys - [a.position_low for _, a in points])
-        above = np.nan_to_num([a.position_high for _, a in points] - ys)
-        axis.errorbar(xs, ys, yerr=[below, above], fmt=marker, ms=4.5, mfc=fill, mec="tab:blue", ecolor="tab:blue",
-                      capsize=2, lw=0.9, label=f"simulation, {label}")
+        # the band as computed, even where it misses its estimate (a bootstrap of very few runs can)
+        axis.vlines(xs, [a.position_low for _, a in points], [a.position_high for _, a in points],
+                    color="tab:blue", lw=0.9)
+        axis.plot(xs, ys, marker, ms=4.5, mfc=fill, mec="tab:blue", label=f"simulation, {label}")
         for position, annulus in points:
             axis.annotate(f"{annulus.fraction:.0%}", (position, annulus.position), xytext=(5, -3),
                           textcoords="offset points", fontsize=6.5, color="tab:blue")

@@ -49,3 +49,4 @@ def fluid_only(root):
     runs = [{"dataset": run_dataset(times, domain="channel", width=2e-3, reynolds=1.0, seed=i),
              "parameters": {"base.spacing": s}} for i, s in enumerate((1e-4, 5e-5))]
     return write_campaign(root, runs, name="poiseuille", parameters=["base.spacing"])
+

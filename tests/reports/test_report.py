@@ -4,6 +4,7 @@ import base64
 import json
 import re
 
+import numpy as np
 import pytest
 
 from reports import build_report
@@ -122,3 +123,24 @@ def test_batched_runs_share_their_batch_wall_time(tmp_path):
         status["batch_size"] = 4
         status_file.write_text(json.dumps(status))
     assert provenance(campaign, collect(campaign))["gpu_hours"] == pytest.approx(17.0 / 4)
+
+
+
+def test_a_band_that_misses_its_estimate_is_drawn_as_it_is(tmp_path):
+    """A bootstrap of two runs can put the band's edge below its estimate by round-off (seen in a
+    gpu-scale sphere_size report: estimate 0.4932, high 0.49319999999999997); the stable-position
+    figure draws such a band instead of failing."""
+    import dataclasses
+
+    from analysis import collect, read_manifest, settings_from_table
+    from reports import figures
+    from reports.metrics import analyse
+
+    campaign = pipe_sweep(tmp_path, replicas=3)
+    results = analyse(collect(campaign), settings_from_table(read_manifest(campaign).get("analysis")), [])
+    value, equilibrium, conditions = results.groups[0]
+    outer = equilibrium.annuli[-1]
+    missing = dataclasses.replace(outer, position_high=float(np.nextafter(outer.position, 0.0)), position_low=outer.position - 0.01)
+    results.groups[0] = (value, dataclasses.replace(equilibrium, annuli=equilibrium.annuli[:-1] + (missing,)), conditions)
+    image = figures.png(figures.draw(figures.stable_position, results))
+    assert image.startswith(b"\x89PNG")
