@@ -26,7 +26,7 @@ class DeviceMarkers:
     x [m], v [m/s], rho [kg/m^3], mass [kg], kind, replica (the run of a batch the marker belongs
     to), marker_id (the index in the initial MarkerSet),
     and for boundary markers surface_normal (into the fluid) and surface_depth (behind the
-    surface) [m]: the persistent state, kept sorted by cell. pressure [Pa], boundary_accel
+    surface) [m]: the persistent state, kept sorted by cell. pressure [Pa] and p / rho^2 [Pa m^6/kg^2], boundary_accel
     [m/s^2] and a BCE marker's boundary_omega (its body's angular velocity) [rad/s] are set for every force evaluation; x0, v0, rho0 hold the state at the
     start of the step; transport_velocity (XSPH, Eq. 10), drho_dt, dv_dt are the stage's rates.
     scratch: one spare array per element type (vec3, float, int32) for reordering and for kernels
@@ -44,6 +44,7 @@ class DeviceMarkers:
     surface_normal: wp.array
     surface_depth: wp.array
     pressure: wp.array
+    pressure_over_rho2: wp.array
     boundary_accel: wp.array
     boundary_omega: wp.array
     x0: wp.array
@@ -81,6 +82,7 @@ class DeviceMarkers:
         return cls(
             **state,
             pressure=zeros(float),
+            pressure_over_rho2=zeros(float),
             boundary_accel=zeros(wp.vec3),
             boundary_omega=zeros(wp.vec3),
             x0=zeros(wp.vec3),

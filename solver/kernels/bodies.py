@@ -53,8 +53,8 @@ def place_bce_markers(grid: CellGrid, kind: wp.array(dtype=wp.int32), marker_id:
 @wp.kernel
 def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
                      v: wp.array(dtype=wp.vec3),
-                     rho: wp.array(dtype=float), pressure: wp.array(dtype=float), mass: wp.array(dtype=float),
-                     kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
+                     rho: wp.array(dtype=float), pressure_over_rho2: wp.array(dtype=float),
+                     mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
                      surface_depth: wp.array(dtype=float), boundary_omega: wp.array(dtype=wp.vec3),
                      bodies: BodyGeometry, params: SPHParams, bce_force: wp.array(dtype=wp.vec3),
                      bce_moment: wp.array(dtype=wp.vec3)):
@@ -74,7 +74,7 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arr
     vj = v[j]
     wj = boundary_omega[j]
     rhoj = rho[j]
-    pj = pressure[j]
+    pj = pressure_over_rho2[j]
     mj = mass[j]
     dj = surface_depth[j]
     force = wp.vec3(0.0)
@@ -94,7 +94,7 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arr
             rhoi = rho[i]
             beta = no_slip_factor(distance_to_body(grid, bodies, body, x[i]), dj, params)
             vij = no_slip_difference(v[i] - vj, xij, beta, wj)
-            acc = pair_acceleration(xij, r2, grad, rhoi, pressure[i] / (rhoi * rhoi), vij, rhoj, pj, mj, params)
+            acc = pair_acceleration(xij, r2, grad, rhoi, pressure_over_rho2[i], vij, rhoj, pj, mj, params)
             pair = acc * (-mass[i])
             force += pair
             moment += wp.cross(xij * 0.5, pair)

@@ -92,21 +92,30 @@ def tait_density(pressure: float, p: SPHParams) -> float:
     return p.rho0 * wp.pow(ratio, 1.0 / p.gamma)
 
 
+@wp.func
+def pressure_over_density_squared(pressure: float, rho: float) -> float:
+    """p / rho^2, the factor of Eq. 5's pressure term; once per marker, so that no pair divides for it."""
+    return pressure / (rho * rho)
+
+
 @wp.kernel
 def equation_of_state(kind: wp.array(dtype=wp.int32), rho: wp.array(dtype=float), params: SPHParams,
-                      pressure: wp.array(dtype=float)):
-    """Pressure of every fluid marker from its density, once per marker (Eq. 7)."""
+                      pressure: wp.array(dtype=float), pressure_over_rho2: wp.array(dtype=float)):
+    """Pressure of every fluid marker from its density (Eq. 7), and p / rho^2, once per marker."""
     i = wp.tid()
     if kind[i] == FLUID:
-        pressure[i] = tait_pressure(rho[i], params)
+        p = tait_pressure(rho[i], params)
+        pressure[i] = p
+        pressure_over_rho2[i] = pressure_over_density_squared(p, rho[i])
 
 
 @wp.kernel
 def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
                          rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                          boundary_accel: wp.array(dtype=wp.vec3), params: SPHParams,
-                         pressure: wp.array(dtype=float), density: wp.array(dtype=float)):
-    """Pressure and density of each boundary marker from its fluid neighbours.
+                         pressure: wp.array(dtype=float), density: wp.array(dtype=float),
+                         pressure_over_rho2: wp.array(dtype=float)):
+    """Pressure, density and p / rho^2 of each boundary marker from its fluid neighbours.
 
     p_w = (sum_f p_f W + (f - a_w) . sum_f rho_f x_wf W) / sum_f W (Adami et al. 2012, Eq. 27) and
     rho_w from Eq. 7 inverted. A boundary marker with no fluid within its support takes the
@@ -134,13 +143,14 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp
             sum_w += w
             sum_pw += pressure[j] * w
             sum_rxw += xij * (rho[j] * w)
+    p_w = params.background_pressure
+    rho_w = params.rho0
     if sum_w > 0.0:
         p_w = (sum_pw + wp.dot(params.body_force - boundary_accel[i], sum_rxw)) / sum_w
-        pressure[i] = p_w
-        density[i] = tait_density(p_w, params)
-    else:
-        pressure[i] = params.background_pressure
-        density[i] = params.rho0
+        rho_w = tait_density(p_w, params)
+    pressure[i] = p_w
+    density[i] = rho_w
+    pressure_over_rho2[i] = pressure_over_density_squared(p_w, rho_w)
 
 
 @wp.kernel
@@ -225,22 +235,23 @@ def no_slip_difference(vij: wp.vec3, xij: wp.vec3, beta: float, omega_j: wp.vec3
 
 @wp.func
 def pair_acceleration(xij: wp.vec3, r2: float, grad: wp.vec3, rho_i: float, p_over_rho2_i: float, vij: wp.vec3,
-                      rho_j: float, pressure_j: float, mass_j: float, p: SPHParams) -> wp.vec3:
-    """Acceleration of marker i by marker j: the pair term of Eq. 5 with the viscous term of Eq. 6.
+                      rho_j: float, p_over_rho2_j: float, mass_j: float, p: SPHParams) -> wp.vec3:
+    """Acceleration of marker i by marker j: the pair term of Eq. 5 with the viscous term of Eq. 6
+    (p_over_rho2: each marker's p / rho^2).
 
     Both sides of a fluid-boundary pair call this with the same arguments, so the force on a body
     is exactly the opposite of what its markers exert on the fluid.
     """
     rho_bar = 0.5 * (rho_i + rho_j)
     viscous = mass_j * 2.0 * p.viscosity * wp.dot(xij, grad) / (rho_bar * rho_bar * (r2 + p.eps_h2))
-    return vij * viscous - grad * (mass_j * (p_over_rho2_i + pressure_j / (rho_j * rho_j)))
+    return vij * viscous - grad * (mass_j * (p_over_rho2_i + p_over_rho2_j))
 
 
 @wp.kernel
 def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
                 v: wp.array(dtype=wp.vec3),
                 transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
-                pressure: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
+                pressure_over_rho2: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                 marker_id: wp.array(dtype=wp.int32), surface_normal: wp.array(dtype=wp.vec3),
                 surface_depth: wp.array(dtype=float), boundary_omega: wp.array(dtype=wp.vec3),
                 walls: WallGeometry, bodies: BodyGeometry, params: SPHParams, drho_dt: wp.array(dtype=float),
@@ -258,7 +269,7 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
     vi = v[i]
     ti = transport_velocity[i]
     rhoi = rho[i]
-    pi_over_rho2 = pressure[i] / (rhoi * rhoi)
+    pi_over_rho2 = pressure_over_rho2[i]
     drho = float(0.0)
     acc = wp.vec3(0.0)
     cp = cell_position(grid, xi)
@@ -282,7 +293,7 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
                 depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
                 vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
             drho += mj / rhoj * wp.dot(ti - transport_velocity[j], grad)
-            acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, pressure[j], mj, params)
+            acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, pressure_over_rho2[j], mj, params)
     drho_dt[i] = rhoi * drho
     dv_dt[i] = acc + params.body_force
 
