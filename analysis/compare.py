@@ -88,6 +88,8 @@ class EquilibriumComparison:
     difference_low: float
     difference_high: float
     inside: bool
+    settled: bool = True
+    not_settled_because: str = ""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -128,6 +130,7 @@ def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditio
     if reference.kind == "lift_profile":
         rows = [rows[0] | {column: lift_zero_crossing(reference), "label": f"{rows[0]['label']}, zero crossing"}]
     compared, unmatched = [], []
+    settled, why = equilibrium.settled()
     for row in rows:
         ok, reason = matches(row, conditions)
         if not ok or not equilibrium.annuli:
@@ -141,7 +144,8 @@ def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditio
             reference_value=value, annulus=nearest, simulated=annulus.position, low=annulus.position_low,
             high=annulus.position_high, difference=annulus.position - value,
             difference_low=annulus.position_low - value, difference_high=annulus.position_high - value,
-            inside=bool(annulus.position_low <= value <= annulus.position_high)))
+            inside=bool(annulus.position_low <= value <= annulus.position_high), settled=settled,
+            not_settled_because=why))
     return compared, unmatched
 
 

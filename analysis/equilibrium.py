@@ -8,17 +8,33 @@ and the fraction of all bodies on it (the summed responsibilities over the body 
 bands from the cluster bootstrap over runs, the responsibilities kept fixed while resampling.
 The bodies on no annulus (the background) make up the rest. In a channel the two symmetric
 positions y/w and 1 - y/w come out as two "annuli".
+
+Late-time positions are equilibria only once the bodies have settled: ``settled`` asks that 90% of
+the bodies drift by at most SETTLED_DRIFT across the window, and in a pipe that the bodies have
+travelled at least MIN_SETTLING_DISTANCE (the paper's first section of Fig. 6: before it the
+distribution has hardly left its start), so that a run too short to migrate is not read as one
+at equilibrium at its release positions.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 import xarray as xr
 
 from . import bootstrap, dimensionless
 from .annuli import find_annuli
+
+#: Largest drift of r/R (or y/w) across the averaging window of 90% of settled bodies: half the
+#: 0.01 to which the references quote stable positions.
+SETTLED_DRIFT = 0.005
+#: The share of bodies that must drift less than SETTLED_DRIFT (a few stragglers in a large ensemble
+#: are allowed; in a group of two runs, both must have settled).
+SETTLED_SHARE = 0.9
+#: Smallest dimensionless distance L (paper section 3.4) a pipe's bodies must have travelled to be
+#: settled: the first section of the paper's Fig. 6.
+MIN_SETTLING_DISTANCE = 0.08
 
 
 @dataclass(frozen=True)
@@ -50,9 +66,21 @@ class Equilibrium:
     confidence: float
     method: str
     lateral_label: str
+    distance_reached: float = float("nan")
+    settling_drift: float = float("nan")
 
     def to_dict(self) -> dict:
         return asdict(self) | {"annuli": [asdict(a) for a in self.annuli]}
+
+    def settled(self) -> tuple[bool, str]:
+        """Whether the bodies have settled (module docstring), and if not, why not."""
+        if not np.isfinite(self.settling_drift) or self.settling_drift > SETTLED_DRIFT:
+            return False, (f"{SETTLED_SHARE:.0%} of the bodies drift by up to {self.settling_drift:.3g} across the "
+                           f"last {self.window:g} of the runs, more than {SETTLED_DRIFT:g}")
+        if np.isfinite(self.distance_reached) and self.distance_reached < MIN_SETTLING_DISTANCE:
+            return False, (f"the bodies travelled at most L = {self.distance_reached:.3g}, short of "
+                           f"L = {MIN_SETTLING_DISTANCE:g}")
+        return True, ""
 
 
 def _check_window(window: float) -> None:
@@ -124,16 +152,23 @@ def equilibrium_from_positions(positions, *, window: float = float("nan"), drift
     return Equilibrium(annuli=annuli, between=float(between if between > 1e-9 else 0.0), bodies=int(finite.sum()),
                        runs=int(finite.any(axis=1).sum()), window=window,
                        median_drift=float(np.nanmedian(np.abs(drift))) if np.isfinite(drift).any() else float("nan"),
+                       settling_drift=float(np.nanquantile(np.abs(drift), SETTLED_SHARE)) if np.isfinite(drift).any()
+                       else float("nan"),
                        confidence=confidence, method=method, lateral_label=lateral_label)
 
 
 def equilibrium(ds: xr.Dataset, *, window: float = 0.25, confidence: float = 0.95, method: str = "bca",
                 resamples: int = 2000, seed=0, **detector) -> Equilibrium:
-    """Stable position(s) of the bodies of a collection from their late-time positions."""
-    return equilibrium_from_positions(
+    """Stable position(s) of the bodies of a collection from their late-time positions; in a pipe
+    with the largest dimensionless distance L its bodies reached."""
+    found = equilibrium_from_positions(
         late_time_positions(ds, window).values, window=window, drift=late_time_drift(ds, window).values,
         confidence=confidence, method=method, resamples=resamples, seed=seed,
         lateral_label=dimensionless.lateral_label(ds), **detector)
+    if dimensionless.domain_kind(ds) != "pipe":
+        return found
+    reached = dimensionless.dimensionless_distance(ds, np.abs(ds["body_travel"])).values
+    return replace(found, distance_reached=float(np.nanmax(reached)) if np.isfinite(reached).any() else float("nan"))
 
 
 def equilibrium_by_parameter(ds: xr.Dataset, parameter: str, **options) -> list[tuple[object, Equilibrium]]:

@@ -143,6 +143,13 @@ def _named(comparison: dict) -> Raw:
     return Raw(f"{html.escape(comparison['label'])}<br><span class='muted'>{html.escape(comparison['reference'])}</span>")
 
 
+def _settled(comparison: dict) -> Raw:
+    """yes, or no with the reason."""
+    if comparison.get("settled", True):
+        return _yes_no(True)
+    return Raw(f"{_yes_no(False)}<br><span class='muted'>{html.escape(comparison['not_settled_because'])}</span>")
+
+
 def _comparison_section(metrics: dict) -> str:
     comparisons = metrics["comparisons"]
     sources = Sources()
@@ -150,11 +157,13 @@ def _comparison_section(metrics: dict) -> str:
     if comparisons["equilibrium"]:
         rows = [[c["group"], _named(c), sources.cite(c["source"]), c["figure_or_table"], c["reference_value"],
                  _interval(c["simulated"], c["low"], c["high"]),
-                 _interval(c["difference"], c["difference_low"], c["difference_high"]), _yes_no(c["inside"])]
+                 _interval(c["difference"], c["difference_low"], c["difference_high"]), _yes_no(c["inside"]),
+                 _settled(c)]
                 for c in comparisons["equilibrium"]]
-        parts.append("<h3>Stable position</h3>" + _table(
+        parts.append("<h3>Stable position</h3><p>A comparison tests an equilibrium only where the bodies have "
+                     "settled; where they have not, the late-time positions are where the runs stopped.</p>" + _table(
             ["runs", "reference", "source", "figure/table", "value", "simulated [band]",
-             "simulated - reference [band]", "in band"], rows, numeric={4, 5, 6}))
+             "simulated - reference [band]", "in band", "settled"], rows, numeric={4, 5, 6}))
     if comparisons["distribution"]:
         rows = [[c["group"], c["section_label"], _named(c), sources.cite(c["source"]), c["figure_or_table"],
                  c["normalisation"], _interval(c["distance"], c["low"], c["high"]), c["bins_used"]]

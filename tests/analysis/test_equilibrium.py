@@ -117,3 +117,45 @@ def test_a_handful_of_bodies_still_gives_one_annulus():
     positions = np.array([[0.61, 0.6, np.nan], [0.59, np.nan, np.nan]])
     result = equilibrium_from_positions(positions, resamples=200)
     assert len(result.annuli) == 1 and result.annuli[0].position == pytest.approx(0.6, abs=0.005)
+
+
+def pipe_collection(times, start, target, timescale):
+    """Runs of one body each, migrating from ``start`` towards ``target`` (r/R) in the paper's pipe."""
+    V = mean_velocity(reynolds=60.0)
+    runs = []
+    for k, (s, t) in enumerate(zip(start, target)):
+        lateral, travel = migrating(times, [s], [t], timescale, V)
+        runs.append(run_dataset(times, lateral, travel, seed=k))
+    return xr.concat(runs, dim="run")
+
+
+def test_settled_bodies_pass_and_bodies_still_migrating_do_not():
+    """Bodies that reached their annulus long ago have settled; the same bodies on a timescale as long as
+    the run drift by more than 0.005 in the window and have not; one body of two still moving is enough."""
+    times = np.linspace(0.0, 20.0, 81)
+    starts, targets = [0.3, 0.8, 0.4, 0.75], [0.6] * 4
+    settled, why = equilibrium(pipe_collection(times, starts, targets, 1.0), resamples=200).settled()
+    assert settled and why == ""
+    moving = equilibrium(pipe_collection(times, starts, targets, 20.0), resamples=200)
+    settled, why = moving.settled()
+    assert not settled and "of the bodies drift by up to" in why and moving.settling_drift > 0.005
+    one_moving = equilibrium(xr.concat([pipe_collection(times, [0.3], [0.6], 1.0),
+                                        pipe_collection(times, [0.8], [0.6], 20.0)], dim="run"), resamples=200)
+    assert one_moving.median_drift < one_moving.settling_drift and not one_moving.settled()[0]
+
+
+def test_a_run_too_short_to_migrate_is_not_settled_at_its_release_positions():
+    """Pipe runs that stop before L = 0.08 (their bodies, released near r/R = 0.7, barely moved, so
+    they barely drift and look like an annulus at 0.7): not settled, and a comparison says so."""
+    from analysis.compare import compare_equilibrium
+    from analysis.reference import load_reference
+
+    times = np.linspace(0.0, 0.05, 11)
+    starts = [0.70, 0.705, 0.71, 0.695, 0.70, 0.702]
+    result = equilibrium(pipe_collection(times, starts, [0.6] * len(starts), 50.0), resamples=200)
+    assert result.settling_drift < 0.005 and result.distance_reached < 0.08
+    settled, why = result.settled()
+    assert not settled and "short of L = 0.08" in why
+    compared, _ = compare_equilibrium(result, load_reference("segre_silberberg_equilibrium"),
+                                      {"reynolds_number": 60.0, "size_ratio": 0.0714}, "pipe")
+    assert compared and all(not c.settled and c.not_settled_because == why for c in compared)
