@@ -28,6 +28,7 @@ import math
 import subprocess
 import sys
 import time
+from datetime import datetime, timezone
 
 DEFAULT_CASES = "pipe:3e4,pipe:1e6,pipe:4e6,batch:64x3e4,segre_silberberg"
 #: The paper's Segre-Silberberg ensemble (section 3.4): runs and simulated time of each [s].
@@ -204,7 +205,9 @@ def main(argv=None) -> int:
         print(_line(results[-1]), flush=True)
     if args.out:
         with open(args.out, "w") as f:
-            json.dump({"benchmark": "throughput", "cases": args.cases, "results": results}, f, indent=2)
+            measured = datetime.now(timezone.utc).isoformat(timespec="seconds")
+            json.dump({"benchmark": "throughput", "measured": measured, "cases": args.cases, "results": results}, f,
+                      indent=2)
     return 0
 
 

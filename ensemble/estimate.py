@@ -75,13 +75,23 @@ def measured_rate(path: Path) -> Rate:
                 at=lambda n: float(np.exp(np.interp(math.log(max(n, 1)), log_n, log_rate))))
 
 
+def _measured_then_mtime(path: Path) -> tuple[str, float]:
+    try:
+        measured = str(json.loads(path.read_text(encoding="utf-8")).get("measured", ""))
+    except (ValueError, AttributeError):
+        measured = ""
+    return measured, path.stat().st_mtime
+
+
 def find_rate(rate: float | None = None, benchmark: Path | None = None, directory: Path = BENCHMARK_DIR) -> Rate:
-    """An explicit ``rate``, else ``benchmark``, else the newest JSON in ``directory``, else DEFAULT_RATE."""
+    """An explicit ``rate``, else ``benchmark``, else the newest throughput JSON in ``directory`` (by its
+    "measured" date, files without one counting as older, then by modification time: a fresh clone
+    gives every file the same time), else DEFAULT_RATE."""
     if rate is not None:
         return Rate(source="given with --rate", at=lambda n: rate)
     if benchmark is not None:
         return measured_rate(benchmark)
-    found = sorted(Path(directory).glob("*.json"), key=lambda p: p.stat().st_mtime) if Path(directory).is_dir() else []
+    found = sorted(Path(directory).glob("*.json"), key=_measured_then_mtime) if Path(directory).is_dir() else []
     for path in reversed(found):
         try:
             return measured_rate(path)

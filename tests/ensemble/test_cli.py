@@ -179,6 +179,25 @@ def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, t
     assert "rate: ASSUMED 2e+08 marker-evaluations/s" in capsys.readouterr().out
 
 
+def test_the_default_benchmark_is_the_latest_measured_not_the_latest_touched(tmp_path):
+    """A fresh clone gives every file the same modification time: the "measured" date decides, and a
+    JSON that is not a throughput table (another benchmark's) is passed over."""
+    import os
+
+    def write(name, measured, rate):
+        path = tmp_path / name
+        body = {"results": [{"markers": 1000, "marker_evaluations_per_s": rate, "device_name": name}]}
+        path.write_text(json.dumps(({"measured": measured} if measured else {}) | body))
+        os.utime(path, (1e9, 1e9))
+
+    write("a_new.json", "2026-12-13T18:00:00+00:00", 2e8)
+    write("b_old.json", "2026-12-01T10:00:00+00:00", 1e8)
+    write("c_undated.json", None, 5e7)
+    (tmp_path / "z_options.json").write_text(json.dumps({"variants": []}))
+    os.utime(tmp_path / "z_options.json", (2e9, 2e9))
+    assert find_rate(directory=tmp_path).at(1000) == pytest.approx(2e8)
+
+
 def test_progress_redraws_a_bar_on_a_terminal_and_prints_throttled_lines_elsewhere():
     tty = io.StringIO()
     p = Progress(4, already=1, stream=tty, tty=True)
