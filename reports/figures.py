@@ -24,6 +24,8 @@ PARAMETER_LABELS = {"reynolds": "Re", "size_ratio": "a/R", "distance_ratio": "d/
                     "concentration": r"$\phi$", "volume_fraction": r"$\phi$"}
 PARAMETER_COLUMNS = {"reynolds": "reynolds_number", "size_ratio": "size_ratio", "distance_ratio": "distance_ratio",
                      "aspect_ratio": "aspect_ratio", "concentration": "concentration", "volume_fraction": "concentration"}
+#: Campaign keys (their last part) that sweep one of the run conditions above under another name.
+PARAMETER_ALIASES = {"radius_ratio": "size_ratio", "length_in_body_radii": "distance_ratio"}
 REFERENCE_STYLES = [dict(color="black", marker="o"), dict(color="tab:red", marker="s"),
                     dict(color="tab:green", marker="^"), dict(color="tab:purple", marker="D"),
                     dict(color="tab:brown", marker="v")]
@@ -269,6 +271,8 @@ def band_width(results):
 
 def _parameter_key(parameter: str) -> str | None:
     leaf = parameter.split(".")[-1].lower()
+    if leaf in PARAMETER_ALIASES:
+        return PARAMETER_ALIASES[leaf]
     return next((key for key in PARAMETER_COLUMNS if key in leaf), None)
 
 

@@ -144,3 +144,14 @@ def test_a_band_that_misses_its_estimate_is_drawn_as_it_is(tmp_path):
     results.groups[0] = (value, dataclasses.replace(equilibrium, annuli=equilibrium.annuli[:-1] + (missing,)), conditions)
     image = figures.png(figures.draw(figures.stable_position, results))
     assert image.startswith(b"\x89PNG")
+
+
+@pytest.mark.parametrize("parameter, key", [("base.body.radius_ratio", "size_ratio"),
+                                            ("base.length_in_body_radii", "distance_ratio"),
+                                            ("base.reynolds", "reynolds"), ("placement.lateral_position", None)])
+def test_swept_campaign_keys_map_onto_the_run_conditions_references_are_tabulated_by(parameter, key):
+    """sphere_size sweeps a/R as radius_ratio and interparticle_distance d/a as length_in_body_radii:
+    their stable-position figures label the axis and draw Table 4 (or any a/R table) against them."""
+    from reports import figures
+
+    assert figures._parameter_key(parameter) == key
