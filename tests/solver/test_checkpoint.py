@@ -66,3 +66,20 @@ def test_a_checkpoint_of_other_runs_is_refused_and_changes_nothing(device, tmp_p
         other.load_checkpoint(path)
     assert other.step_count == 0 and other.samples_taken == 0
     np.testing.assert_array_equal(other.markers.x.numpy(), x)
+
+
+def test_a_lone_simulation_resumes_from_its_checkpoint(device, tmp_path):
+    """The README's use: Simulation(config).run(checkpoint=...), then load_checkpoint and run() again."""
+    from solver import Simulation
+
+    config = channel([sphere(5, 6)]).replace(time=TimeConfig(end_time=1e-2, sample_interval=2.5e-3, control_interval=4))
+    expected = Simulation(config, device=device).run()
+    path = tmp_path / "run.npz"
+    with pytest.raises(Interrupted):
+        Simulation(config, device=device).run(interrupt_after_samples(2), checkpoint=path, checkpoint_interval=0.0)
+    resumed = Simulation(config, device=device)
+    resumed.load_checkpoint(path)
+    assert resumed.step_count > 0
+    result = resumed.run()
+    assert_same_run(result, expected)
+    assert result.attrs["restarts"] == 1 and result.attrs["steps"] == expected.attrs["steps"]
