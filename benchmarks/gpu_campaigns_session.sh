@@ -7,11 +7,20 @@
 # checkpoint every minute, so a campaign cut short resumes on the next call where it stopped.
 # A campaign is named alone (its gpu scale) or as NAME:SCALE.
 #   bash benchmarks/gpu_campaigns_session.sh 500 poiseuille_transient cylinder_2d cylinder_2d:gpu_fine ...
+# Across sessions (a machine is held 30 minutes at most): with PINCH_STORE_OUT=1 the whole store,
+# checkpoints included, also comes back as store.tgz.partNN (15 MiB pieces, at most 4); put them in
+# .devwarp/store/ here and carry that folder in a call of the next session (after Warp is set up):
+# a machine without a store starts from it, and the batches resume from their checkpoints.
 set -o pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 out=${OUT:-out}; mkdir -p "$out"
 root=${PINCH_RUNS:-/tmp/pinch-runs}
 budget=$1; shift
+carried=.devwarp/store
+if [ ! -d "$root" ] && ls "$carried"/store.tgz.part* >/dev/null 2>&1; then
+  mkdir -p "$(dirname "$root")"
+  cat "$carried"/store.tgz.part* | tar -xzf - -C "$(dirname "$root")" && echo "store: resumed from $carried" | tee "$out/store.txt"
+fi
 deadline=$((SECONDS + budget))
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$out/gpu.txt"
 for campaign in "$@"; do
@@ -27,3 +36,8 @@ for campaign in "$@"; do
 done
 for d in "$root"/*/; do python -m ensemble.cli status "$d" 2>&1 | tail -12; done > "$out/status.txt"
 tar -czf "$out/runs.tgz" --exclude=checkpoints -C "$(dirname "$root")" "$(basename "$root")"
+if [ "${PINCH_STORE_OUT:-0}" = 1 ]; then
+  tar -czf - --exclude=collection.nc -C "$(dirname "$root")" "$(basename "$root")" | split -b 15M -d -a 2 - "$out/store.tgz.part"
+  parts=$(ls "$out"/store.tgz.part* | wc -l)
+  [ "$parts" -le 4 ] || echo "store: $parts pieces, more than the 4 that come back; carry fewer runs" | tee -a "$out/store.txt"
+fi
