@@ -9,8 +9,10 @@ every ``pinch run``. Runs are submitted in batches (ensemble.batching) of at mos
 goes back into the queue alone and joins a later batch of its key. Results are written by this
 process only (workers return them), under a temporary name then renamed. With a checkpoint
 interval, each batch's worker keeps a checkpoint in the store (Store.checkpoint_path): the same
-batch formed again after an interruption resumes from it; it is deleted once the batch is back,
-and every checkpoint once the campaign is done.
+batch formed again after an interruption resumes from it. When the batch is back its checkpoint
+is deleted, unless the whole batch failed at once (a lost worker, a CUDA error: not a diverging
+replica) and every run of it goes back into the queue, where the same runs form the same batch
+again and resume from it; every checkpoint is deleted once the campaign is done.
 """
 
 from __future__ import annotations
@@ -127,6 +129,8 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
     in_flight: dict[str, tuple[Run, int]] = {}  # run id -> the run and its batch's number
     batches_left: Counter = Counter()           # batch number -> its runs not back yet
     checkpoints: dict[int, Checkpointing] = {}  # batch number -> its checkpoint
+    sizes: dict[int, int] = {}                  # batch number -> its runs
+    resumable: Counter = Counter()              # batch number -> its runs back in the queue after a batch-wide failure
     submitted = 0
     tries: Counter = Counter()
     failed = computed = 0
@@ -140,7 +144,7 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
                     store.set_status(run.id, status)
                     tries[run.id] += 1
                     in_flight[run.id] = (run, submitted)
-                batches_left[submitted] = len(batch)
+                batches_left[submitted] = sizes[submitted] = len(batch)
                 checkpoint = None
                 if checkpoint_interval is not None:
                     checkpoint = Checkpointing(str(store.checkpoint_path([run.id for run in batch])), checkpoint_interval)
@@ -149,18 +153,20 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
                 executor.submit_batch([(run.id, run.config.to_json()) for run in batch], checkpoint)
             for result in executor.wait(timeout=1.0):
                 run, number = in_flight.pop(result.run_id)
-                batches_left[number] -= 1
-                if not batches_left[number]:
-                    del batches_left[number]
-                    if number in checkpoints:
-                        Path(checkpoints.pop(number).path).unlink(missing_ok=True)
                 if _record(campaign, run, result, store):
                     done += 1
                     computed += 1
                 elif tries[run.id] <= retries:
                     queue.put(run)
+                    resumable[number] += not result.error.startswith("SimulationDiverged")
                 else:
                     failed += 1
+                batches_left[number] -= 1
+                if not batches_left[number]:
+                    del batches_left[number]
+                    checkpoint = checkpoints.pop(number, None)
+                    if checkpoint is not None and resumable[number] < sizes[number]:
+                        Path(checkpoint.path).unlink(missing_ok=True)
             progress.update(done, failed, len(in_flight))
     except BaseException:
         for run_id in in_flight:

@@ -22,19 +22,19 @@ from ensemble.status import status_table
 from ensemble.store import Store
 
 from .conftest import REPO, pinch
-from .helpers import DIE_FLAG, die_once
+from .helpers import DIE_FLAG, die_after_first_checkpoint, die_once
 
 
 def quiet(_message: str) -> None:
     pass
 
 
-def run(path, root, factory, retries=2, scale=None, batch_markers=0):
+def run(path, root, factory, retries=2, scale=None, batch_markers=0, checkpoint_interval=None):
     campaign = load_campaign(path, scale)
     runs = expand(campaign)
     store = Store.for_campaign(root, campaign.name)
-    return run_campaign(campaign, runs, store, factory, retries=retries, say=quiet,
-                        batch_markers=batch_markers), store, runs
+    return run_campaign(campaign, runs, store, factory, retries=retries, say=quiet, batch_markers=batch_markers,
+                        checkpoint_interval=checkpoint_interval), store, runs
 
 
 def datasets(store, runs):
@@ -303,6 +303,25 @@ def test_a_killed_worker_fails_the_attempt_of_its_batch_and_the_retry_succeeds(t
     for r in runs:
         s = store.status(r.id)
         assert (s.state, s.attempts, s.error, s.batch_size) == ("done", 2, None, 2)
+
+
+def test_a_batch_whose_worker_died_resumes_from_its_checkpoint_on_the_retry(tiny, tmp_path, monkeypatch):
+    """A worker killed just after its batch's first checkpoint (a pre-empted node) fails the whole
+    batch; the checkpoint is kept, the retry forms the same batch and resumes from it (restarts 1),
+    and the results equal an uninterrupted run's bit for bit."""
+    monkeypatch.setenv(DIE_FLAG, str(tmp_path / "died"))
+    path = tiny(replicas=2, end_time=0.1, sample_interval=0.05)
+    _, reference, runs = run(path, tmp_path / "reference", lambda: LocalExecutor(device="cpu"), batch_markers=10**6)
+    factory = lambda: DaskExecutor(cpu_workers=1, task=die_after_first_checkpoint)  # noqa: E731
+    outcome, store, _ = run(path, tmp_path / "store", factory, retries=1, batch_markers=10**6, checkpoint_interval=1e-6)
+    assert (tmp_path / "died").exists() and outcome.done == 2
+    resumed, expected = datasets(store, runs), datasets(reference, runs)
+    for r in runs:
+        s = store.status(r.id)
+        assert (s.state, s.attempts, s.restarts) == ("done", 2, 1)
+        for name in expected[r.id].variables:
+            np.testing.assert_array_equal(resumed[r.id][name].values, expected[r.id][name].values, err_msg=name)
+    assert not list(store.directory.glob("checkpoints/*"))
 
 
 def test_a_second_manager_refuses_while_the_first_drives_the_campaign(tiny, tmp_path):
