@@ -1,6 +1,7 @@
-"""The first rate evaluation of the Segre-Silberberg channel (walls and 8 spheres) after a few
-steps, saved as .npz in the initial marker order: run it against two solver trees (PYTHONPATH)
-and compare, to show that an optimisation leaves the rates as they were (bitwise or to round-off).
+"""A rate evaluation of a case of benchmarks/throughput.py (default: the Segre-Silberberg channel,
+walls and 8 spheres) after a few steps, saved as .npz in the initial marker order: run it against
+two solver trees (PYTHONPATH), or two sets of compile options, and compare, to show that an
+optimisation leaves the rates as they were (bitwise or to round-off).
 
     python benchmarks/first_rates.py --device cuda:0 --out after.npz
     python benchmarks/first_rates.py --compare before.npz after.npz
@@ -15,34 +16,44 @@ from pathlib import Path
 import numpy as np
 
 
-def first_rates(device: str, steps: int) -> dict[str, np.ndarray]:
+def first_rates(device: str, steps: int, case: str = "segre_silberberg") -> dict[str, np.ndarray]:
+    """drho/dt and dv/dt (and the bodies' force and torque, if any) of ``case`` after ``steps`` steps."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import throughput
 
     from solver import BatchedSimulation
 
-    sim = BatchedSimulation([throughput.segre_silberberg_config()], device=device)
+    sim = BatchedSimulation(throughput.configs_of(case), device=device)
     for _ in range(steps):
         sim.step()
     integ, m = sim.integrator, sim.markers
     integ.sort()
-    sim.bodies.place_markers(m, sim.cells.grid)
+    if sim.bodies:
+        sim.bodies.place_markers(m, sim.cells.grid)
     integ.evaluate_rates()
-    sim.bodies.compute_loads(m, sim.cells.grid, integ.params)
     order = np.argsort(m.marker_id.numpy())
-    return {"drho_dt": m.drho_dt.numpy()[order], "dv_dt": m.dv_dt.numpy()[order],
-            "body_force": sim.bodies.force.numpy(), "body_torque": sim.bodies.torque.numpy()}
+    rates = {"drho_dt": m.drho_dt.numpy()[order], "dv_dt": m.dv_dt.numpy()[order]}
+    if sim.bodies:
+        sim.bodies.compute_loads(m, sim.cells.grid, integ.params)
+        rates.update(body_force=sim.bodies.force.numpy(), body_torque=sim.bodies.torque.numpy())
+    return rates
+
+
+def relative_differences(before: str, after: str) -> dict[str, tuple[float, float]]:
+    """Per array of two first_rates files: (max |after - before|, that over max |before|)."""
+    a, b = np.load(before), np.load(after)
+    out = {}
+    for name in a.files:
+        largest = float(np.max(np.abs(b[name] - a[name])))
+        out[name] = (largest, largest / float(np.max(np.abs(a[name]))))
+    return out
 
 
 def compare(before: str, after: str) -> str:
-    a, b = np.load(before), np.load(after)
     lines = []
-    for name in a.files:
-        if np.array_equal(a[name], b[name]):
-            lines.append(f"{name}: bitwise equal")
-        else:
-            lines.append(f"{name}: max |difference| {np.max(np.abs(b[name] - a[name])):.3e}, "
-                         f"{np.max(np.abs(b[name] - a[name])) / np.max(np.abs(a[name])):.2e} of max |value|")
+    for name, (largest, relative) in relative_differences(before, after).items():
+        lines.append(f"{name}: bitwise equal" if largest == 0.0 else
+                     f"{name}: max |difference| {largest:.3e}, {relative:.2e} of max |value|")
     return "\n".join(lines)
 
 

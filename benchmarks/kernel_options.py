@@ -2,8 +2,8 @@
 
 Each variant runs in a fresh process (options are compiled in): the options are set on the
 solver's kernel modules before the first launch, then the step of one case of
-benchmarks/throughput.py is timed, and the first rate evaluation (drho/dt, dv/dt of the
-initial state) is kept so that the variant's rates can be compared with the default's. Prints
+benchmarks/throughput.py is timed, and the first rate evaluation of the initial state
+(benchmarks/first_rates.py) is kept so that the variant's rates can be compared with the default's. Prints
 a table and writes JSON.
 
     python benchmarks/kernel_options.py --device cuda:0 --case pipe:1e6 --out options.json
@@ -44,28 +44,22 @@ def measure(variant: str, case: str, steps: int, device: str, rates_file: str) -
     import warp as wp
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import first_rates
     import throughput
 
     for name in KERNEL_MODULES:
         wp.set_module_options(VARIANTS[variant], module=importlib.import_module(name))
-    from solver import BatchedSimulation
-
-    sim = BatchedSimulation(throughput.configs_of(case), device=device)
-    sim.integrator.sort()
-    sim.integrator.evaluate_rates()
-    order = sim.markers.marker_id.numpy()
-    rates = {"drho_dt": sim.markers.drho_dt.numpy(), "dv_dt": sim.markers.dv_dt.numpy()}
-    np.savez(rates_file, **{k: v[np.argsort(order)] for k, v in rates.items()})
-    del sim
+    np.savez(rates_file, **first_rates.first_rates(device, 0, case))
     result = throughput.run_case(case, steps, device)
     result["variant"] = variant
     return result
 
 
 def compare(reference: str, other: str) -> float:
-    """max |rate - default rate| / max |default rate| over drho/dt and the components of dv/dt."""
-    a, b = np.load(reference), np.load(other)
-    return max(float(np.max(np.abs(b[k] - a[k])) / np.max(np.abs(a[k]))) for k in ("drho_dt", "dv_dt"))
+    """max |rate - default rate| / max |default rate| over the arrays of first_rates."""
+    import first_rates
+
+    return max(relative for _, relative in first_rates.relative_differences(reference, other).values())
 
 
 def main(argv=None) -> int:

@@ -158,7 +158,7 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
                     computed += 1
                 elif tries[run.id] <= retries:
                     queue.put(run)
-                    resumable[number] += not result.error.startswith("SimulationDiverged")
+                    resumable[number] += not result.diverged
                 else:
                     failed += 1
                 batches_left[number] -= 1

@@ -33,12 +33,16 @@ class Checkpointing:
 
 @dataclass
 class TaskResult:
-    """What a worker returns: ``dataset`` (an xarray.Dataset) or ``error``, and the status fields it knows."""
+    """What a worker returns: ``dataset`` (an xarray.Dataset) or ``error``, and the status fields it knows.
+
+    diverged: the error is the run's own (its replica diverged), not one of its whole batch.
+    """
 
     run_id: str
     dataset: Any = None
     error: str | None = None
     summary: dict[str, Any] = field(default_factory=dict)
+    diverged: bool = False
 
 
 def describe_error(exc: BaseException) -> str:
@@ -98,7 +102,7 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
         summary = {**shared, "markers": n, "wall_time": wall}
         if isinstance(outcome, SimulationDiverged):
             summary.update(simulated_time=outcome.time, steps=outcome.step)
-            results.append(TaskResult(run_id, error=f"SimulationDiverged: {outcome}", summary=summary))
+            results.append(TaskResult(run_id, error=f"SimulationDiverged: {outcome}", summary=summary, diverged=True))
         else:
             summary.update(simulated_time=float(outcome.time.values[-1]), steps=int(outcome.attrs["steps"]))
             results.append(TaskResult(run_id, dataset=outcome, summary=summary))

@@ -200,15 +200,6 @@ class BodySystem:
             grid, self.walls, self.replica, self.shape, self.radii, self.position, self.velocity, self.count,
             cfg.lubrication_range, cfg.fluid.viscosity, self.lub_force])
 
-    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
-        """Host copies of the bodies' state and of the loads the next step and samples read."""
-        return {name: getattr(self, name).numpy() for name in CHECKPOINT_STATE}
-
-    def restore(self, arrays: dict[str, np.ndarray]) -> None:
-        """Assigns the arrays of ``checkpoint_arrays`` back."""
-        for name in CHECKPOINT_STATE:
-            getattr(self, name).assign(arrays[name])
-
     def save_start(self) -> None:
         for name, copy in self.start_state.items():
             wp.copy(copy, getattr(self, name))

@@ -52,6 +52,17 @@ def read(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
     return meta, arrays
 
 
+def host_arrays(owner, names) -> dict[str, np.ndarray]:
+    """Host copies of the device arrays ``owner.<name>`` for each of ``names``, in their current order."""
+    return {name: getattr(owner, name).numpy() for name in names}
+
+
+def assign_arrays(owner, names, arrays: dict[str, np.ndarray]) -> None:
+    """Copies ``arrays[name]`` back into the device array ``owner.<name>`` for each of ``names``."""
+    for name in names:
+        getattr(owner, name).assign(arrays[name])
+
+
 def prefixed(prefix: str, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """``arrays`` with their names as "prefix.name" (one namespace per part of the state)."""
     return {f"{prefix}.{name}": value for name, value in arrays.items()}

@@ -17,12 +17,12 @@ from . import checkpoint as ckpt
 from . import dimensionless
 from .config import CELL_MARGIN, BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
 from .geometry import FLUID, build_markers, stack_replicas
-from .bodies import BodySystem, wall_geometry
+from .bodies import CHECKPOINT_STATE, BodySystem, wall_geometry
 from .integrator import EVALUATIONS_PER_STEP, Integrator
 from .kernels import sph
 from .neighbours import DEFAULT_REACH, CellList
 from .observe import Recorder
-from .state import DeviceMarkers
+from .state import CHECKPOINT_FIELDS, DeviceMarkers
 
 
 #: beta_max of the no-slip extrapolation (Morris, Fox & Zhu 1997 use 1.5).
@@ -328,9 +328,9 @@ class BatchedSimulation:
     def save_checkpoint(self, path: str | os.PathLike, *, wall_time: float | None = None) -> None:
         """Writes the whole state of the batch to ``path`` (solver.checkpoint). wall_time: stepping
         time so far [s] (default: that of the sessions before this one)."""
-        arrays = ckpt.prefixed("markers", self.markers.checkpoint_arrays())
+        arrays = ckpt.prefixed("markers", ckpt.host_arrays(self.markers, CHECKPOINT_FIELDS))
         if self.bodies:
-            arrays.update(ckpt.prefixed("bodies", self.bodies.checkpoint_arrays()))
+            arrays.update(ckpt.prefixed("bodies", ckpt.host_arrays(self.bodies, CHECKPOINT_STATE)))
         for r, recorder in enumerate(self.recorders):
             arrays.update(ckpt.prefixed(f"samples{r}", recorder.to_arrays()))
         meta = dict(
@@ -356,9 +356,9 @@ class BatchedSimulation:
         if meta["markers"] != self.marker_count or len(markers["x"]) != self.marker_count:
             raise ckpt.CheckpointMismatch(f"checkpoint {path} holds {meta['markers']} markers, these runs have "
                                           f"{self.marker_count} (another solver version?); delete it to start afresh")
-        self.markers.restore(markers)
+        ckpt.assign_arrays(self.markers, CHECKPOINT_FIELDS, markers)
         if self.bodies:
-            self.bodies.restore(ckpt.unprefixed("bodies", arrays))
+            ckpt.assign_arrays(self.bodies, CHECKPOINT_STATE, ckpt.unprefixed("bodies", arrays))
         for r, recorder in enumerate(self.recorders):
             recorder.restore(ckpt.unprefixed(f"samples{r}", arrays))
         self.time, self.step_count, self.dt = meta["time"], meta["step"], meta["dt"]

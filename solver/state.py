@@ -106,15 +106,6 @@ class DeviceMarkers:
             wp.launch(gather, dim=self.count, inputs=[field, order, spare], device=field.device)
             wp.copy(field, spare)
 
-    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
-        """Host copies of CHECKPOINT_FIELDS in the current (cell-sorted) order."""
-        return {name: getattr(self, name).numpy() for name in CHECKPOINT_FIELDS}
-
-    def restore(self, arrays: dict[str, np.ndarray]) -> None:
-        """Assigns the arrays of ``checkpoint_arrays`` back (shapes checked by the caller)."""
-        for name in CHECKPOINT_FIELDS:
-            getattr(self, name).assign(arrays[name])
-
     def to_numpy(self) -> dict[str, np.ndarray]:
         """Host copies of the persistent state and the pressure, in the initial marker order (by
         marker_id); the per-step scratch stays on the device."""
