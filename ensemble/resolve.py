@@ -69,10 +69,10 @@ def fluid_config(base: BaseSpec) -> SimulationConfig:
     times = {}
     for key, (name, value) in (("end_time", base.end_time), ("sample_interval", base.sample_interval)):
         if name.endswith("_star"):
-            mean = dimensionless.laminar_mean_velocity(domain, fluid, force)
-            if not mean > 0:
-                raise ValueError(f"time.{key}: t* = t V_mean / L needs a mean flow velocity V_mean > 0 (got {mean!r})")
-            value = rounded(value * dimensionless.reynolds_length(domain) / mean)
+            try:
+                value = rounded(value * dimensionless.convective_time(domain, fluid, force))
+            except ValueError as exc:
+                raise ValueError(f"time.{key}: {exc}") from None
         times[key] = value
     return SimulationConfig(
         domain=domain, fluid=fluid, spacing=dx, body_force=force,

@@ -6,6 +6,8 @@ import json
 from collections import Counter
 from datetime import datetime, timezone
 
+import numpy as np
+
 from .store import STATES, Store
 
 
@@ -30,21 +32,24 @@ def status_table(store: Store, runs: list[dict]) -> str:
         if s.error and s.state != "done":
             failures.append(f"{entry['id']} ({s.state}, {s.attempts} attempts): {s.error}")
     lines.append("totals: " + ", ".join(f"{counts[state]} {state}" for state in STATES))
-    lines.extend(checkpoint_lines(store))
+    lines.extend(checkpoint_lines(store, runs))
     if failures:
         lines.append("errors:")
         lines.extend(f"  {line}" for line in failures)
     return "\n".join(lines)
 
 
-def checkpoint_lines(store: Store) -> list[str]:
-    """One line per checkpoint in the store: how far its batch had come when it was written."""
+def checkpoint_lines(store: Store, runs: list[dict]) -> list[str]:
+    """For each checkpoint in the store, how far its batch had come when it was written, and below
+    it each run with bodies: t* and its bodies' lateral positions at the start and now."""
     paths = sorted((store.directory / "checkpoints").glob("batch-*.npz"))
     if not paths:
         return []
     from solver.checkpoint import read_meta
+    from solver.simulation import checkpoint_progress
 
     lines = ["checkpoints (batches in progress, resumed by the next pinch run):"]
+    run_ids = _run_ids_by_config(store, runs)
     for path in paths:
         meta = read_meta(path)
         end = json.loads(meta["configs"][0])["time"]["end_time"]
@@ -52,4 +57,49 @@ def checkpoint_lines(store: Store) -> list[str]:
         failed = sum(f is not None for f in meta["failures"])
         lines.append(f"  {path.name}: {len(meta['configs'])} runs ({failed} failed) at t = {meta['time']:.4g} of "
                      f"{end:.4g} s, step {meta['step']}, {meta['wall_time']:.0f} s of stepping; written {written}")
+        for text, progress in zip(meta["configs"], checkpoint_progress(path)):
+            line = progress_line(progress)
+            if line:
+                lines.append(f"    {run_ids.get(_config_key(text), '(not in manifest)'):<10} {line}")
     return lines
+
+
+#: Bodies of a run listed one by one in a progress line; more are summarised by their median.
+LISTED_BODIES = 3
+
+
+def progress_line(progress) -> str:
+    """"t* T, r/R A -> B" for a run of a checkpointed batch (solver.ReplicaProgress); "" for one
+    without bodies, or without a mean flow to measure t* by."""
+    from solver.dimensionless import convective_time
+    from solver.observe import LATERAL_LABELS, lateral_variable
+
+    if progress.failure is not None:
+        return f"failed at t = {progress.failure.time:.4g} s: {progress.failure.cause}"
+    if progress.lateral is None or len(progress.times) == 0:
+        return ""
+    config = progress.config
+    try:
+        t_star = progress.times[-1] / convective_time(config.domain, config.fluid, config.body_force)
+    except ValueError:
+        return ""
+    label = LATERAL_LABELS[lateral_variable(config)]
+    first, last = progress.lateral[0], progress.lateral[-1]
+    if len(first) <= LISTED_BODIES:
+        moves = ", ".join(f"{a:.3f} -> {b:.3f}" for a, b in zip(first, last))
+        return f"t* {t_star:.3g}, {label} {moves}"
+    return f"t* {t_star:.3g}, {len(first)} bodies, median {label} {np.median(first):.3f} -> {np.median(last):.3f}"
+
+
+def _config_key(text: str):
+    return json.dumps(json.loads(text), sort_keys=True)
+
+
+def _run_ids_by_config(store: Store, runs: list[dict]) -> dict[str, str]:
+    """Run id of each config (as a canonical JSON string) of ``runs`` in the store."""
+    found = {}
+    for entry in runs:
+        path = store.run_dir(entry["id"]) / "config.json"
+        if path.exists():
+            found[_config_key(path.read_text(encoding="utf-8"))] = entry["id"]
+    return found

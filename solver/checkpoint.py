@@ -41,11 +41,12 @@ def read_meta(path: str | Path) -> dict:
         return json.loads(str(data["meta"]))
 
 
-def read(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
-    """The metadata and arrays of the checkpoint at ``path``; CheckpointMismatch if it is of another format."""
+def read(path: str | Path, only: str = "") -> tuple[dict, dict[str, np.ndarray]]:
+    """The metadata and arrays of the checkpoint at ``path`` (only those whose names start with
+    ``only``: the others are not read); CheckpointMismatch if it is of another format."""
     with np.load(path, allow_pickle=False) as data:
         meta = json.loads(str(data["meta"]))
-        arrays = {name: data[name] for name in data.files if name != "meta"}
+        arrays = {name: data[name] for name in data.files if name != "meta" and name.startswith(only)}
     if meta.get("format") != FORMAT_VERSION:
         raise CheckpointMismatch(f"checkpoint {path}: format {meta.get('format')}, this solver reads format "
                                  f"{FORMAT_VERSION}; delete the file to start its runs afresh")

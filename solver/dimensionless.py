@@ -5,7 +5,8 @@ Definitions (documented in README "Definitions"):
 - pipe: Re = rho V_mean D / mu with D = 2R (Segre & Silberberg 1962; the paper's Re);
 - plane channel: Re = rho V_mean w / mu with w the wall gap;
 - square duct: Re = rho V_mean w / mu with w the side;
-- V_mean is the cross-section average of the laminar profile driven by the body force f.
+- V_mean is the cross-section average of the laminar profile driven by the body force f;
+- dimensionless time t* = t V_mean / L with L the length of the Reynolds number (convective_time).
 """
 
 from __future__ import annotations
@@ -78,3 +79,14 @@ def body_force_for_reynolds(domain, fluid: FluidConfig, reynolds: float) -> tupl
         raise ValueError("body_force_for_reynolds: the channel's walls must be at rest")
     per_unit_force = reynolds_number(domain, fluid, unit)
     return (reynolds / per_unit_force, 0.0, 0.0)
+
+
+def convective_time(domain, fluid: FluidConfig, body_force) -> float:
+    """L / V_mean, the unit of t* = t V_mean / L, with L the length of the Reynolds number [s].
+
+    ValueError where there is no mean flow (V_mean <= 0) or no such length (a box).
+    """
+    mean = laminar_mean_velocity(domain, fluid, body_force)
+    if not mean > 0:
+        raise ValueError(f"t* = t V_mean / L needs a mean flow velocity V_mean > 0 (got {mean!r})")
+    return reynolds_length(domain) / mean

@@ -37,6 +37,24 @@ def lateral_variable(config: SimulationConfig) -> str:
     return "body_position"
 
 
+#: Long names of the lateral variables, and their short labels.
+LATERAL_LONG_NAMES = {
+    "body_radial_position": "r/R, distance of the centre from the axis over the pipe radius",
+    "body_wall_distance": "y/w, distance of the centre from the wall y = 0 over the gap",
+}
+LATERAL_LABELS = {"body_radial_position": "r/R", "body_wall_distance": "y/w"}
+
+
+def lateral_position(config: SimulationConfig, positions: np.ndarray) -> np.ndarray | None:
+    """r/R (pipe) or y/w (channel, duct) of body centres ``positions`` [m] (shape (..., 3)); None in a box."""
+    d = config.domain
+    if isinstance(d, PipeDomain):
+        return np.hypot(positions[..., 1], positions[..., 2]) / d.radius
+    if isinstance(d, (ChannelDomain, DuctDomain)):
+        return positions[..., 1] / d.width
+    return None
+
+
 class Recorder:
     """Accumulates samples of the fluid and builds the run's dataset.
 
@@ -160,11 +178,8 @@ class Recorder:
             "body_radii": (("body", "component"), np.array([b.radii for b in self.config.bodies]), {"units": "m", "long_name": "semi-axes of the body"}),
             "body_shape": (("body",), np.array([b.shape for b in self.config.bodies]), {"long_name": "body shape"}),
         }
-        d = self.config.domain
-        if isinstance(d, PipeDomain):
-            data["body_radial_position"] = (("time", "body"), np.hypot(position[..., 1], position[..., 2]) / d.radius,
-                                            {"units": "1", "long_name": "r/R, distance of the centre from the axis over the pipe radius"})
-        elif isinstance(d, (ChannelDomain, DuctDomain)):
-            data["body_wall_distance"] = (("time", "body"), position[..., 1] / d.width,
-                                          {"units": "1", "long_name": "y/w, distance of the centre from the wall y = 0 over the gap"})
+        lateral = lateral_position(self.config, position)
+        if lateral is not None:
+            name = lateral_variable(self.config)
+            data[name] = (("time", "body"), lateral, {"units": "1", "long_name": LATERAL_LONG_NAMES[name]})
         return data

@@ -21,7 +21,7 @@ from .bodies import CHECKPOINT_STATE, BodySystem, wall_geometry
 from .integrator import EVALUATIONS_PER_STEP, Integrator
 from .kernels import sph
 from .neighbours import DEFAULT_REACH, CellList
-from .observe import Recorder
+from .observe import Recorder, lateral_position
 from .state import CHECKPOINT_FIELDS, DeviceMarkers
 
 
@@ -332,7 +332,7 @@ class BatchedSimulation:
         if self.bodies:
             arrays.update(ckpt.prefixed("bodies", ckpt.host_arrays(self.bodies, CHECKPOINT_STATE)))
         for r, recorder in enumerate(self.recorders):
-            arrays.update(ckpt.prefixed(f"samples{r}", recorder.to_arrays()))
+            arrays.update(ckpt.prefixed(_samples_prefix(r), recorder.to_arrays()))
         meta = dict(
             configs=[c.to_json(sort_keys=True) for c in self.configs], markers=self.marker_count,
             time=self.time, step=self.step_count, dt=self.dt, samples_taken=self.samples_taken,
@@ -360,7 +360,7 @@ class BatchedSimulation:
         if self.bodies:
             ckpt.assign_arrays(self.bodies, CHECKPOINT_STATE, ckpt.unprefixed("bodies", arrays))
         for r, recorder in enumerate(self.recorders):
-            recorder.restore(ckpt.unprefixed(f"samples{r}", arrays))
+            recorder.restore(ckpt.unprefixed(_samples_prefix(r), arrays))
         self.time, self.step_count, self.dt = meta["time"], meta["step"], meta["dt"]
         self.samples_taken = meta["samples_taken"]
         self.limits = StepLimits(*meta["limits"])
@@ -368,6 +368,40 @@ class BatchedSimulation:
         self.active.assign(np.array([f is None for f in self.failures], dtype=np.int32))
         self.previous_wall_time = meta["wall_time"]
         self.restarts = meta["restarts"] + 1
+
+
+def _samples_prefix(replica: int) -> str:
+    """Namespace of a replica's samples in a checkpoint."""
+    return f"samples{replica}"
+
+
+@dataclass(frozen=True)
+class ReplicaProgress:
+    """How far one run of a checkpointed batch had come.
+
+    config: the run's config; failure: its SimulationDiverged, or None; times: its sample times [s];
+    lateral: its bodies' r/R or y/w per sample, shape (samples, bodies), or None (no bodies, or a box).
+    """
+
+    config: SimulationConfig
+    failure: SimulationDiverged | None
+    times: np.ndarray
+    lateral: np.ndarray | None
+
+
+def checkpoint_progress(path: str | os.PathLike) -> list[ReplicaProgress]:
+    """Each run's progress in the checkpoint at ``path``, read without the marker arrays (for
+    watching a long batch while it runs)."""
+    meta, arrays = ckpt.read(path, only="samples")
+    progress = []
+    for r, (text, failure) in enumerate(zip(meta["configs"], meta["failures"])):
+        config = SimulationConfig.from_json(text)
+        samples = ckpt.unprefixed(_samples_prefix(r), arrays)
+        positions = samples.get("bodies.position")
+        lateral = None if positions is None or positions.size == 0 else lateral_position(config, positions)
+        progress.append(ReplicaProgress(config, None if failure is None else SimulationDiverged(*failure),
+                                        samples["time"], lateral))
+    return progress
 
 
 class Simulation(BatchedSimulation):
