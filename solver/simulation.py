@@ -67,6 +67,7 @@ def sph_params(config: SimulationConfig) -> sph.SPHParams:
     f, h = config.fluid, config.smoothing_length
     p = sph.SPHParams()
     p.h = h
+    p.inv_h = 1.0 / h
     p.support = config.kernel_support
     p.kernel_norm = 1.0 / (4.0 * math.pi * h**3)
     p.rho0 = f.density

@@ -30,7 +30,8 @@ BODY = wp.constant(2)
 class SPHParams:
     """Constants of the SPH discretisation.
 
-    h: smoothing length [m]; support: kernel support 2h [m]; kernel_norm: 1 / (4 pi h^3) [1/m^3];
+    h: smoothing length [m]; inv_h: 1 / h [1/m] (the pair loops multiply by it instead of dividing
+    by h); support: kernel support 2h [m]; kernel_norm: 1 / (4 pi h^3) [1/m^3];
     rho0: reference density [kg/m^3]; eos_scale: c_s^2 rho0 / gamma of Eq. 7 [Pa];
     gamma: Tait exponent [1]; background_pressure [Pa]; viscosity: mu [Pa s];
     eps_h2: epsilon h^2 of Eq. 6 [m^2]; xsph: zeta of Eq. 11 [1]; body_force: f of Eq. 5 [m/s^2];
@@ -38,6 +39,7 @@ class SPHParams:
     """
 
     h: float
+    inv_h: float
     support: float
     kernel_norm: float
     rho0: float
@@ -54,7 +56,7 @@ class SPHParams:
 @wp.func
 def kernel_value(r: float, p: SPHParams) -> float:
     """Cubic spline W(q, h) of Eq. 1 [1/m^3]."""
-    q = r / p.h
+    q = r * p.inv_h
     if q >= 2.0:
         return 0.0
     t2 = 2.0 - q
@@ -67,8 +69,11 @@ def kernel_value(r: float, p: SPHParams) -> float:
 
 @wp.func
 def kernel_gradient(xab: wp.vec3, r: float, p: SPHParams) -> wp.vec3:
-    """grad_a W_ab of Eq. 1 for separation x_ab = x_a - x_b at distance r > 0 [1/m^4]."""
-    q = r / p.h
+    """grad_a W_ab of Eq. 1 for separation x_ab = x_a - x_b at distance r > 0 [1/m^4].
+
+    One division per pair (by r); h enters through 1/h.
+    """
+    q = r * p.inv_h
     if q >= 2.0:
         return wp.vec3(0.0)
     t2 = 2.0 - q
@@ -76,7 +81,7 @@ def kernel_gradient(xab: wp.vec3, r: float, p: SPHParams) -> wp.vec3:
     if q < 1.0:
         t1 = 1.0 - q
         dw = dw + 12.0 * t1 * t1
-    return xab * (p.kernel_norm * dw / (p.h * r))
+    return xab * (p.kernel_norm * p.inv_h * dw / r)
 
 
 @wp.func
