@@ -135,7 +135,12 @@ def _estimate(args: argparse.Namespace) -> int:
     from .estimate import estimate, find_rate, table
 
     campaign, runs = _load(args)
-    rate = find_rate(args.rate, Path(args.benchmark) if args.benchmark else None)
+    try:
+        rate = find_rate(args.rate, Path(args.benchmark) if args.benchmark else None,
+                         store=Path(args.rate_from) if args.rate_from else None)
+    except ValueError as exc:
+        print(f"pinch estimate: {exc}", file=sys.stderr)
+        return 2
     batch_markers = default_budget(on_gpus=True) if args.batch_markers is None else args.batch_markers
     print(f"{campaign.name}" + (f" (scale {campaign.scale})" if campaign.scale else "") + f": {len(runs)} runs")
     print(table(runs, estimate(runs, rate, batch_markers), rate, batch_markers))
@@ -230,6 +235,9 @@ def build_parser() -> argparse.ArgumentParser:
     estimate.add_argument("--rate", type=float, default=None, help="marker-evaluations per second to assume")
     estimate.add_argument("--benchmark", default=None,
                           help="throughput JSON of benchmarks/throughput.py (default: newest in reports/benchmarks/)")
+    estimate.add_argument("--rate-from", default=None, metavar="STORE",
+                          help="a campaign store directory: the rate its finished runs ran at (on the device most "
+                               "of them used), for a campaign like it")
     estimate.add_argument("--batch-markers", type=int, default=None, metavar="N",
                           help="markers per batch, as pinch run packs them; each run's rate is its batch's "
                                f"(default: {GPU_BATCH_MARKERS}, the GPU default; 0 or 1: one run per batch)")

@@ -4,7 +4,8 @@ markers: ``solver.geometry.build_markers(config).count`` (exact); steps: per sam
 ceil(interval / dt) with dt the fixed time step or the stable step of the developed flow
 (``step_limits`` at |v|max = V_max and |a|max = |f|); marker-evaluations = markers x
 EVALUATIONS_PER_STEP x steps; GPU-hours = marker-evaluations / rate, the rate measured by
-benchmarks/throughput.py (interpolated in log-log by marker count), or an assumed default. Runs
+benchmarks/throughput.py (interpolated in log-log by marker count) or the one at which a store's
+finished runs ran (``store_rate``), or an assumed default. Runs
 are packed into batches as ``pinch run`` packs them (ensemble.batching), and a run's rate is the
 rate at its batch's total markers: a batch advances all its runs at once.
 """
@@ -66,13 +67,54 @@ def measured_rate(path: Path) -> Rate:
     rows = sorted((float(r["markers"]), float(r["marker_evaluations_per_s"]), r.get("device_name", "?")) for r in rows)
     if not rows:
         raise ValueError(f"{path}: no results with markers and marker_evaluations_per_s")
-    log_n = np.log([r[0] for r in rows])
-    log_rate = np.log([r[1] for r in rows])
     devices = ", ".join(sorted({r[2] for r in rows}))
-    span = f"{int(rows[0][0])}" if len(rows) == 1 else f"{int(rows[0][0])}..{int(rows[-1][0])}"
-    return Rate(source=f"measured: {path} ({devices}; {len(rows)} sizes, {span} markers; log-log interpolation, "
-                       f"held constant outside)",
+    return _interpolated([r[:2] for r in rows], f"measured: {path} ({devices}; {len(rows)} sizes")
+
+
+def _interpolated(points: list[tuple[float, float]], source: str) -> Rate:
+    """A rate through (markers, marker-evaluations per second) ``points``, log-log interpolated and held
+    constant outside; ``source`` is completed with the span of markers."""
+    points = sorted(points)
+    log_n, log_rate = np.log([p[0] for p in points]), np.log([p[1] for p in points])
+    span = f"{int(points[0][0])}" if len(points) == 1 else f"{int(points[0][0])}..{int(points[-1][0])}"
+    return Rate(source=f"{source}, {span} markers; log-log interpolation, held constant outside)",
                 at=lambda n: float(np.exp(np.interp(math.log(max(n, 1)), log_n, log_rate))))
+
+
+def store_rate(directory: Path) -> Rate:
+    """The rate at which the finished runs in the campaign store at ``directory`` ran: each batch's
+    marker-evaluations over its wall time in status.json (set-up, stepping, sampling and
+    checkpoints: the device time it took) against its total markers, on the device most of them
+    ran on. For a campaign like one already run, this is a better guide than a benchmark, which
+    times the bare step of a body-free pipe."""
+    from solver.integrator import EVALUATIONS_PER_STEP
+
+    from .store import Store
+
+    store = Store(directory)
+    if not store.manifest_path.exists():
+        raise ValueError(f"{directory}: not a campaign store (no {store.manifest_path.name})")
+    batches = Counter()
+    for entry in store.manifest()["runs"]:
+        status = store.status(entry["id"])
+        if status.state != "done" or not store.has_result(entry["id"]) or not status.wall_time or not status.steps:
+            continue
+        attrs = store.result_attrs(entry["id"])
+        if "batch_markers" in attrs:
+            markers = float(attrs["batch_markers"])
+            batch = (status.device_name or status.device or "?", markers,
+                     markers * EVALUATIONS_PER_STEP * status.steps / status.wall_time)
+            batches[batch] += 1
+    if not batches:
+        raise ValueError(f"{directory}: no finished runs with a measured rate")
+    runs_on = Counter()
+    for (device, _, _), runs in batches.items():
+        runs_on[device] += runs
+    device, runs = runs_on.most_common(1)[0]
+    points = [(markers, rate) for (d, markers, rate) in batches if d == device]
+    ignored = sum(runs_on.values()) - runs
+    return _interpolated(points, f"measured in campaign runs: {directory} ({device}; {runs} runs in {len(points)} "
+                                 f"batch{'es' if len(points) != 1 else ''}" + (f", {ignored} runs on other devices ignored" if ignored else ""))
 
 
 def _measured_then_mtime(path: Path) -> tuple[str, float]:
@@ -83,12 +125,16 @@ def _measured_then_mtime(path: Path) -> tuple[str, float]:
     return measured, path.stat().st_mtime
 
 
-def find_rate(rate: float | None = None, benchmark: Path | None = None, directory: Path = BENCHMARK_DIR) -> Rate:
-    """An explicit ``rate``, else ``benchmark``, else the newest throughput JSON in ``directory`` (by its
-    "measured" date, files without one counting as older, then by modification time: a fresh clone
-    gives every file the same time), else DEFAULT_RATE."""
+def find_rate(rate: float | None = None, benchmark: Path | None = None, directory: Path = BENCHMARK_DIR,
+              store: Path | None = None) -> Rate:
+    """An explicit ``rate``, else the rate of the finished runs in campaign ``store``, else
+    ``benchmark``, else the newest throughput JSON in ``directory`` (by its "measured" date, files
+    without one counting as older, then by modification time: a fresh clone gives every file the
+    same time), else DEFAULT_RATE."""
     if rate is not None:
         return Rate(source="given with --rate", at=lambda n: rate)
+    if store is not None:
+        return store_rate(store)
     if benchmark is not None:
         return measured_rate(benchmark)
     found = sorted(Path(directory).glob("*.json"), key=_measured_then_mtime) if Path(directory).is_dir() else []

@@ -179,6 +179,36 @@ def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, t
     assert "rate: ASSUMED 2e+08 marker-evaluations/s" in capsys.readouterr().out
 
 
+FIXED_STEP = """
+[sweep]
+base.time.fixed_time_step = [1.0e-3]
+"""
+
+
+def test_estimate_at_the_rate_a_store_ran_at_gives_back_its_wall_time(tiny, tmp_path, capsys):
+    """--rate-from STORE: a batch of two tiny runs (a fixed step, so the estimate's steps are exact)
+    is run into a store; the campaign estimated at the rate its batch ran at costs the batch's wall time."""
+    from ensemble.executors import LocalExecutor
+    from ensemble.manager import run_campaign
+    from ensemble.store import Store
+
+    path = tiny(replicas=2, end_time=0.02, sample_interval=0.01, extra=FIXED_STEP)
+    campaign = load_campaign(path)
+    runs = expand(campaign)
+    store = Store.for_campaign(tmp_path / "store", campaign.name)
+    run_campaign(campaign, runs, store, lambda: LocalExecutor(device="cpu"), say=lambda *a: None, batch_markers=10**6)
+    status = store.status(runs[0].id)
+    assert (status.batch_size, status.steps) == (2, steps(runs[0].config))
+    rate = find_rate(store=store.directory)
+    assert rate.source.startswith(f"measured in campaign runs: {store.directory} ({status.device_name}; 2 runs in 1 batch,")
+    costs = estimate(runs, rate, batch_markers=10**6)
+    assert sum(c.gpu_hours for c in costs) * 3600 == pytest.approx(status.wall_time, rel=1e-9)
+    assert main(["estimate", str(path), "--rate-from", str(store.directory), "--batch-markers", str(10**6)]) == 0
+    assert f"rate: {rate.source}" in capsys.readouterr().out
+    assert main(["estimate", str(path), "--rate-from", str(tmp_path)]) == 2
+    assert "not a campaign store" in capsys.readouterr().err
+
+
 def test_the_default_benchmark_is_the_latest_measured_not_the_latest_touched(tmp_path):
     """A fresh clone gives every file the same modification time: the "measured" date decides, and a
     JSON that is not a throughput table (another benchmark's) is passed over."""
