@@ -68,16 +68,16 @@ def measured_rate(path: Path) -> Rate:
     if not rows:
         raise ValueError(f"{path}: no results with markers and marker_evaluations_per_s")
     devices = ", ".join(sorted({r[2] for r in rows}))
-    return _interpolated([r[:2] for r in rows], f"measured: {path} ({devices}; {len(rows)} sizes")
+    return _interpolated([r[:2] for r in rows], f"measured: {path}", f"{devices}; {len(rows)} sizes")
 
 
-def _interpolated(points: list[tuple[float, float]], source: str) -> Rate:
+def _interpolated(points: list[tuple[float, float]], origin: str, detail: str) -> Rate:
     """A rate through (markers, marker-evaluations per second) ``points``, log-log interpolated and held
-    constant outside; ``source`` is completed with the span of markers."""
+    constant outside; its source reads "ORIGIN (DETAIL, the span of markers; how it is interpolated)"."""
     points = sorted(points)
     log_n, log_rate = np.log([p[0] for p in points]), np.log([p[1] for p in points])
     span = f"{int(points[0][0])}" if len(points) == 1 else f"{int(points[0][0])}..{int(points[-1][0])}"
-    return Rate(source=f"{source}, {span} markers; log-log interpolation, held constant outside)",
+    return Rate(source=f"{origin} ({detail}, {span} markers; log-log interpolation, held constant outside)",
                 at=lambda n: float(np.exp(np.interp(math.log(max(n, 1)), log_n, log_rate))))
 
 
@@ -113,8 +113,10 @@ def store_rate(directory: Path) -> Rate:
     device, runs = runs_on.most_common(1)[0]
     points = [(markers, rate) for (d, markers, rate) in batches if d == device]
     ignored = sum(runs_on.values()) - runs
-    return _interpolated(points, f"measured in campaign runs: {directory} ({device}; {runs} runs in {len(points)} "
-                                 f"batch{'es' if len(points) != 1 else ''}" + (f", {ignored} runs on other devices ignored" if ignored else ""))
+    detail = f"{device}; {runs} runs in {len(points)} batch{'es' if len(points) != 1 else ''}"
+    if ignored:
+        detail += f", {ignored} runs on other devices ignored"
+    return _interpolated(points, f"measured in campaign runs: {directory}", detail)
 
 
 def _measured_then_mtime(path: Path) -> tuple[str, float]:

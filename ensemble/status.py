@@ -57,10 +57,10 @@ def checkpoint_lines(store: Store, runs: list[dict]) -> list[str]:
         failed = sum(f is not None for f in meta["failures"])
         lines.append(f"  {path.name}: {len(meta['configs'])} runs ({failed} failed) at t = {meta['time']:.4g} of "
                      f"{end:.4g} s, step {meta['step']}, {meta['wall_time']:.0f} s of stepping; written {written}")
-        for text, progress in zip(meta["configs"], checkpoint_progress(path)):
+        for progress in checkpoint_progress(path):
             line = progress_line(progress)
             if line:
-                lines.append(f"    {run_ids.get(_config_key(text), '(not in manifest)'):<10} {line}")
+                lines.append(f"    {run_ids.get(_config_key(progress.config.to_json()), '(not in manifest)'):<10} {line}")
     return lines
 
 
