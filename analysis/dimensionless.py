@@ -16,10 +16,20 @@ Definitions (SI inputs):
 - dimensionless time t* = t V / D_Re, with D_Re the length of the Reynolds number: D = 2R for a pipe
   (Re = rho V D / mu), w for a channel or duct (Re = rho V w / mu). For channels this is the paper's
   t* = t V / w (§3.2, §4.6); for pipes the paper gives no definition and we use the diameter, the
-  length its Re uses, so that t* counts pipe diameters travelled by the mean flow.
+  length its Re uses, so that t* counts pipe diameters travelled by the mean flow;
+- lift coefficient (``lift_coefficient``) of a lateral force F_L [N] on a body:
+  c_L = F_L R^2 / (rho V^2 a^4) for a sphere or an ellipsoid, and for a cylinder (a channel's 2D
+  body spanning its periodic depth l) the force per unit length over the same scale,
+  c_L = F_L w^2 / (rho V^2 a^3 l). This is the scaling F_L = f_L rho U^2 a^4 / D^2 of Asmolov 1999
+  (J. Fluid Mech. 381, 63) and Di Carlo et al. 2009 (Phys. Rev. Lett. 102, 094503), written with
+  our V (mean velocity, not the maximum), R (pipe radius or channel width, not the hydraulic
+  diameter) and a (radius, not diameter): in a pipe Di Carlo's f_L = c_L / 16, and the lift of
+  Matas et al. 2004 (F_r = lift rho U_max^2 a^4 / (8 sqrt(2) R^2)) is 2 sqrt(2) c_L.
 """
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import xarray as xr
@@ -114,3 +124,45 @@ def lateral_position(ds: xr.Dataset) -> xr.DataArray:
     if name not in ds.variables:
         raise KeyError(f"attribute lateral_variable names {name!r} but the dataset has no such variable")
     return ds[name]
+
+
+def periodic_depth(ds: xr.Dataset) -> xr.DataArray:
+    """A channel's periodic extent along z, l [m] (a cylinder's length), per run; NaN where not given.
+
+    Read from the run's SimulationConfig (``config_json``, domain.depth): the dataset's attributes
+    do not carry it.
+    """
+    texts = ds["config_json"] if "config_json" in ds.variables else xr.DataArray(ds.attrs.get("config_json", ""))
+    depths = [_depth(str(text)) for text in np.ravel(texts.values)]
+    return xr.DataArray(np.reshape(depths, texts.shape), dims=texts.dims, coords=texts.coords)
+
+
+def _depth(config_json: str) -> float:
+    try:
+        config = json.loads(config_json)
+    except json.JSONDecodeError:
+        return float("nan")
+    depth = config.get("domain", {}).get("depth") if isinstance(config, dict) else None
+    return float("nan") if depth is None else float(depth)
+
+
+def lift_coefficient(ds: xr.Dataset, force) -> xr.DataArray:
+    """c_L of a lateral force ``force`` [N] on each body: F_L R^2 / (rho V^2 a^4), a cylinder's per unit length.
+
+    Definitions and sources in the module docstring. A cylinder needs the channel's periodic depth
+    (``periodic_depth``); a run with cylinders that lacks it is an error.
+    """
+    a, scale = body_size(ds), lateral_scale(ds)
+    pressure = physical(ds, "density") * physical(ds, "mean_velocity") ** 2
+    coefficient = force * scale**2 / (pressure * a**4)
+    if "body_shape" not in ds.variables or not bool((ds["body_shape"] == "cylinder").any()):
+        return coefficient
+    cylinder = ds["body_shape"] == "cylinder"
+    depth = periodic_depth(ds)
+    lacking = cylinder.any("body") & depth.isnull()
+    if bool(lacking.any()):
+        runs = list(np.ravel(ds["run_id"].where(lacking, drop=True).values)) if "run_id" in ds.coords else []
+        raise ValueError(f"runs {runs or 'of this dataset'} hold cylinders but their config_json gives no domain.depth "
+                         "(the channel's periodic extent along z, the cylinder's length), which the lift per unit "
+                         "length needs; use result.nc files as pinch's solver writes them")
+    return xr.where(cylinder, force * scale**2 / (pressure * a**3 * depth), coefficient)

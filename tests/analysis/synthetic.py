@@ -44,16 +44,23 @@ def migrating(times, initial, equilibrium, timescale, mean, domain="pipe"):
 
 def run_dataset(times, lateral=None, travel=None, *, domain="pipe", radius=TABLE3["radius"], width=2e-3,
                 body_radius=TABLE3["body_radius"], density=TABLE3["density"], viscosity=TABLE3["viscosity"],
-                reynolds=TABLE3["reynolds"], length=None, shapes=None, profile_bins=12, seed=0) -> xr.Dataset:
+                reynolds=TABLE3["reynolds"], length=None, shapes=None, motions=None, depth=None, profile_bins=12,
+                seed=0) -> xr.Dataset:
     """A run's dataset with every variable and attribute of docs/data-format.md.
 
     ``lateral`` and ``travel`` are (time, body) arrays (r/R or y/w, and metres); ``None`` makes a
     fluid-only run. ``body_radius`` is a number or a (body, 3) array of semi-axes; ``shapes`` a name or a list of names.
+    ``motions`` (a name or a list of names) adds ``body_motion``; without it the run is one written
+    before that variable existed. ``depth``: a channel's periodic extent along z [m], written into
+    ``config_json`` as the solver's config does (domain.depth); a cylinder's lift needs it.
     """
     rng = np.random.default_rng(seed)
     times = np.asarray(times, float)
     scale = radius if domain == "pipe" else width
     length = length if length is not None else 8 * scale
+    config = {"seed": seed}
+    if depth is not None:
+        config["domain"] = {"kind": domain, "width": width, "length": length, "depth": depth}
     mean = mean_velocity(domain=domain, radius=radius, width=width, density=density, viscosity=viscosity,
                          reynolds=reynolds)
     centres = (np.arange(profile_bins) + 0.5) / profile_bins
@@ -71,7 +78,7 @@ def run_dataset(times, lateral=None, travel=None, *, domain="pipe", radius=TABLE
         "analytic_velocity_profile": (("time", "profile_bin"), analytic, {"units": "m s-1", "long_name": "laminar"}),
     }
     attrs = {"domain_kind": domain, "length": length, "density": density, "viscosity": viscosity,
-             "mean_velocity": mean, "reynolds_number": reynolds, "config_json": json.dumps({"seed": seed}),
+             "mean_velocity": mean, "reynolds_number": reynolds, "config_json": json.dumps(config),
              "device": "cpu", "device_name": "synthetic", "host": "test", "fluid_markers": 1000,
              "boundary_markers": 200, "steps": 100 * (len(times) - 1), "wall_time": 1.0,
              "marker_evaluations_per_second": 1e7, "warp_version": "1.19.0"}
@@ -107,8 +114,43 @@ def run_dataset(times, lateral=None, travel=None, *, domain="pipe", radius=TABLE
             "body_radii": (("body", "component"), radii, {"units": "m", "long_name": "semi-axes"}),
             "body_shape": ("body", np.array(shape_names, dtype=object)),
         }
+        if motions is not None:
+            motion_names = motions if isinstance(motions, list) else [motions] * bodies
+            data["body_motion"] = ("body", np.array(motion_names, dtype=object))
         attrs["lateral_variable"] = lateral_name
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def held_run(times, positions, lift, *, motion="lateral_held", domain="pipe", shapes=None, seed=0, **options) -> xr.Dataset:
+    """A run whose bodies are held at ``positions`` (r/R or y/w) and feel the lift coefficient ``lift`` (time, body).
+
+    The force is outward (pipe: along (0, y, z)/r; channel: away from the centreline) of size
+    c_L rho V^2 a^4 / R^2 (R the pipe radius or channel width), for a cylinder c_L rho V^2 a^3 l / w^2
+    with l the channel's ``depth``; the bodies travel with the laminar velocity at their position.
+    """
+    times = np.asarray(times, float)
+    positions = np.asarray(positions, float)
+    lateral = np.tile(positions, (len(times), 1))
+    ds = run_dataset(times, lateral, np.zeros_like(lateral), domain=domain, shapes=shapes, motions=motion, seed=seed,
+                     **options)
+    V, rho = ds.attrs["mean_velocity"], ds.attrs["density"]
+    scale = ds.attrs["radius" if domain == "pipe" else "width"]
+    a = float(ds["body_radii"].values[0, 0])
+    cylinder = shapes == "cylinder"
+    size = a**3 * options["depth"] if cylinder else a**4
+    magnitude = np.asarray(lift, float) * rho * V**2 * size / scale**2
+    position = ds["body_position"].values
+    outward = np.zeros_like(position)
+    if domain == "pipe":
+        r = np.hypot(position[..., 1], position[..., 2])
+        outward[..., 1], outward[..., 2] = position[..., 1] / r, position[..., 2] / r
+    else:
+        outward[..., 1] = np.where(position[..., 1] >= scale / 2, 1.0, -1.0)
+    travel = laminar_velocity(positions, V, domain) * times[:, None]
+    position[..., 0] += travel
+    ds["body_travel"] = ds["body_travel"].copy(data=travel)
+    ds["body_force"] = ds["body_force"].copy(data=magnitude[..., None] * outward)
+    return ds
 
 
 def write_campaign(root, runs: list[dict], *, name="synthetic", parameters=(), analysis=None) -> Path:
