@@ -174,8 +174,9 @@ def lift_profile(collection: xr.Dataset, *, window: float = 0.5, batches: int = 
                 "motion": ("held", np.array(columns[3], dtype=object), {"long_name": "body_motion of the body"})},
         attrs={"window": window, "batches": batches, "confidence": confidence, "lateral_label": label,
                "domain_kind": dimensionless.domain_kind(ds),
-               "normalisation": "c_L = F_L R^2 / (rho V^2 a^4), cylinders F_L w^2 / (rho V^2 a^3 l) "
-                                "(analysis.dimensionless)"})
+               "normalisation": "c_L = F_L R^2 / (rho V^2 a^4) with R the pipe radius or channel width, V the mean "
+                                "velocity, a the volume-equivalent radius; a cylinder's F_L w^2 / (rho V^2 a^3 l), l its "
+                                "length (the channel's periodic depth)"})
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-FIGURES = ("trajectories", "distributions", "stable_position", "velocity_profile")
+FIGURES = ("trajectories", "distributions", "stable_position", "velocity_profile", "lift_profile")
 PAPER_SECTIONS = (0.0, 0.08, 0.16, 0.32, 0.69)
 """The paper's Fig. 6 sections (L), the default for pipe campaigns."""
 
@@ -24,6 +24,7 @@ class AnalysisSettings:
     figures: tuple[str, ...] | None = None
     parameter: str | None = None
     equilibrium_window: float = 0.25
+    lift_window: float = 0.5
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -83,9 +84,10 @@ def settings_from_table(table: dict | None) -> AnalysisSettings:
         if not isinstance(table["parameter"], str) or not table["parameter"]:
             _fail("parameter", "must be a swept dotted key, such as 'base.reynolds'", table["parameter"])
         values["parameter"] = table["parameter"]
-    if "equilibrium_window" in table:
-        window = table["equilibrium_window"]
-        if not isinstance(window, (int, float)) or isinstance(window, bool) or not 0 < window <= 1:
-            _fail("equilibrium_window", "must lie in (0, 1]", window)
-        values["equilibrium_window"] = float(window)
+    for key in ("equilibrium_window", "lift_window"):
+        if key in table:
+            window = table[key]
+            if not isinstance(window, (int, float)) or isinstance(window, bool) or not 0 < window <= 1:
+                _fail(key, "must lie in (0, 1]", window)
+            values[key] = float(window)
     return AnalysisSettings(**values)

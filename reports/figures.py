@@ -1,4 +1,5 @@
-"""Paper-style matplotlib figures of a report: trajectories, distributions with bands, band width, stable positions, velocity profiles.
+"""Paper-style matplotlib figures of a report: trajectories, distributions with bands, band width, stable positions,
+velocity profiles, lift profiles of held bodies.
 
 Each function takes the report's ``Results`` and returns a ``matplotlib.figure.Figure`` (no pyplot,
 so no global state); ``png`` renders one under the report style.
@@ -12,6 +13,8 @@ import numpy as np
 
 from analysis import dimensionless
 from analysis.compare import LATERAL_COLUMN, matches, run_conditions
+from analysis.lift import REPLICA_TOLERANCE
+from analysis.reference import lift_zero_crossing
 
 STYLE = {
     "font.family": "DejaVu Serif", "mathtext.fontset": "dejavuserif", "font.size": 9, "axes.labelsize": 9,
@@ -366,5 +369,69 @@ def velocity_profile(results):
     return figure
 
 
+MOTION_LABELS = {"lateral_held": "held, rotating freely", "lateral_held_no_rotation": "held, not rotating"}
+
+
+def _reference_stable_positions(results, conditions) -> list[tuple[str, float]]:
+    """(label, value) of the equilibrium rows and the lift-profile zero crossings that apply to the runs."""
+    column = LATERAL_COLUMN.get(dimensionless.domain_kind(results.collection))
+    lines = _equilibrium_references(results, conditions)
+    for reference in results.references:
+        if (reference.kind == "lift_profile" and reference.lateral == column
+                and matches(reference.table.iloc[0].to_dict(), conditions)[0]):
+            lines.append((f"{reference.table['label'].iloc[0]}, zero crossing", lift_zero_crossing(reference)))
+    return lines
+
+
+def _lift_label(ds, profile) -> str:
+    """The c_L definition of the profile's bodies (analysis.dimensionless.lift_coefficient)."""
+    scale = "R" if dimensionless.domain_kind(ds) == "pipe" else "w"
+    held = ds["body_shape"].isel(run=profile["run"].reset_coords(drop=True), body=profile["body"].reset_coords(drop=True))
+    if bool((held == "cylinder").all()):
+        return rf"$c_L = F_L {scale}^2 / (\rho V^2 a^3 l)$"
+    return rf"$c_L = F_L {scale}^2 / (\rho V^2 a^4)$"
+
+
+def lift_profile(results):
+    """Lift coefficient of held bodies against their lateral position per motion, with batch-means error bars,
+    the replicas' means joined, the zero line, the sign changes (stable ones with their interval) and
+    reference stable positions."""
+    ds, profile = results.collection, results.lift
+    figure = _figure(4.6, 3.6)
+    axis = figure.subplots()
+    axis.axhline(0.0, color="0.4", lw=0.8)
+    motions = sorted(set(profile["motion"].values.tolist()))
+    colours = dict(zip(motions, GROUP_COLOURS))
+    for motion in motions:
+        rows = profile.isel(held=np.flatnonzero(profile["motion"].values == motion))
+        x, lift = rows["position"].values, rows["lift"].values
+        errors = [lift - rows["lift_low"].values, rows["lift_high"].values - lift]
+        label = MOTION_LABELS.get(motion, motion)
+        axis.errorbar(x, lift, yerr=errors, fmt="o", ms=3.5, color=colours[motion], capsize=2, lw=0.8, label=label)
+        distinct = np.unique(np.round(x[np.isfinite(x)] / REPLICA_TOLERANCE)) * REPLICA_TOLERANCE
+        means = [np.nanmean(lift[np.abs(x - at) <= REPLICA_TOLERANCE]) for at in distinct]
+        axis.plot(distinct, means, color=colours[motion], lw=0.8)
+    for crossing in results.lift_crossings:
+        colour = colours[crossing.motion]
+        if crossing.stable:
+            low, high = crossing.position_low, crossing.position_high
+            spread = [[max(crossing.position - low, 0.0)], [max(high - crossing.position, 0.0)]] \
+                if np.isfinite(low) and np.isfinite(high) else None
+            axis.errorbar([crossing.position], [0.0], xerr=spread, fmt="D", ms=5, color=colour, capsize=3, lw=1.2,
+                          zorder=3, label=f"stable crossing, {MOTION_LABELS.get(crossing.motion, crossing.motion)}")
+        else:
+            axis.plot([crossing.position], [0.0], "D", ms=5, mfc="white", mec=colour, zorder=3,
+                      label=f"unstable crossing, {MOTION_LABELS.get(crossing.motion, crossing.motion)}")
+    styles: dict = {}
+    for label, level in _reference_stable_positions(results, run_conditions(ds)):
+        axis.axvline(level, color=_style_of(styles, label)["color"], ls="--", lw=0.9, label=label)
+    axis.set_xlim(0, 1)
+    axis.set_xlabel(_lateral_axis_label(ds) + " (held)")
+    axis.set_ylabel(_lift_label(ds, profile) + "\n(> 0: away from the " +
+                    ("axis)" if dimensionless.domain_kind(ds) == "pipe" else "centreline)"))
+    _legend_below(figure, [axis], columns=2)
+    return figure
+
+
 FIGURES = {"trajectories": trajectories, "distributions": distributions, "stable_position": stable_position,
-           "velocity_profile": velocity_profile}
+           "velocity_profile": velocity_profile, "lift_profile": lift_profile}

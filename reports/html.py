@@ -39,6 +39,11 @@ CAPTIONS = {
                        "inner annulus where one is found. References as labelled.",
     "velocity_profile": "Mean axial velocity over V in lateral bins (dots) against the analytic laminar profile "
                         "(lines) at several times.",
+    "lift_profile": "Lift coefficient of bodies held at a lateral position (moving freely along the flow) against "
+                    "that position, one series per motion; error bars: batch-means intervals, lines: the mean over "
+                    "replicas. Diamonds on the zero line: sign changes, filled and with their Monte Carlo interval "
+                    "where stable (outward inside, inward outside), open where unstable. Dashed: reference stable "
+                    "positions whose conditions match the runs.",
 }
 
 
@@ -217,6 +222,33 @@ def _distribution_section(metrics: dict, images: dict[str, bytes]) -> str:
     return "".join(parts)
 
 
+def _lift_section(metrics: dict, images: dict[str, bytes]) -> str:
+    lift = metrics["lift"]
+    lateral = lift["lateral"]
+    parts = [f"<h2>Lift profile</h2><p>Bodies held at their {lateral} move freely along the flow; the force across "
+             f"it is the inertial lift, {html.escape(lift['normalisation'])}, &gt; 0 away from the axis or centreline. "
+             f"Each body's mean over the last {number(lift['window'])} of its run, with a "
+             f"{number(lift['confidence'] * 100)}% batch-means interval ({number(lift['batches'])} contiguous "
+             "batches, Student's t: successive samples are correlated). A stable position lies where the lift "
+             "changes sign from + inside to − outside (linear interpolation between neighbouring positions, "
+             "replicas averaged); its interval is from Monte Carlo draws of the two bracketing means.</p>"]
+    if "lift_profile" in images:
+        parts.append(_figure("lift_profile", images["lift_profile"]))
+    rows = [[c["motion"], _interval(c["position"], c["position_low"], c["position_high"]), _yes_no(c["stable"]),
+             c["slope"]] for c in lift["crossings"]]
+    parts.append("<h3>Sign changes</h3>" + (_table(["motion", f"{lateral} [interval]", "stable",
+                                                    f"slope dc_L/d({lateral})"], rows, numeric={1, 3})
+                                            if rows else '<p class="muted">The lift does not change sign between the '
+                                                         "held positions.</p>"))
+    rows = [[r["run_id"], r["body"], r["motion"], r["position"], _interval(r["lift"], r["lift_low"], r["lift_high"]),
+             r["lift_drift"], r["samples"]] for r in lift["profile"]]
+    parts.append("<h3>Held bodies</h3><p>Drift: mean c_L of the window's second half minus its first (settled when "
+                 "small against the interval).</p>"
+                 + _table(["run", "body", "motion", lateral, "c_L [interval]", "drift", "samples"], rows,
+                          numeric={1, 3, 4, 5, 6}))
+    return "".join(parts)
+
+
 def _provenance_section(metrics: dict) -> str:
     p = metrics["provenance"]
     rows = [["campaign file", p["campaign_file"] or "–"], ["campaign file sha256", p["campaign_file_sha256"] or "–"],
@@ -268,6 +300,8 @@ def render(metrics: dict, images: dict[str, bytes]) -> str:
         parts.append("<ul class='muted'>" + "".join(f"<li>{html.escape(n)}</li>" for n in metrics["notes"]) + "</ul>")
     if "trajectories" in images:
         parts.append("<h2>Trajectories</h2>" + _figure("trajectories", images["trajectories"]))
+    if "lift" in metrics:
+        parts.append(_lift_section(metrics, images))
     if "distributions" in metrics:
         parts.append(_distribution_section(metrics, images))
         parts.append(_equilibrium_section(metrics))

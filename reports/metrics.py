@@ -1,4 +1,5 @@
-"""Every number a report shows, computed once from a collection: distributions, equilibria, comparisons, profile errors.
+"""Every number a report shows, computed once from a collection: distributions, equilibria, comparisons, lift
+profiles of held bodies, profile errors.
 
 The report's figures and HTML read these results; ``metrics.json`` is their JSON form.
 """
@@ -24,7 +25,9 @@ class Results:
 
     ``distributions`` holds (parameter value, distribution, band-width curve) per group of runs that
     share the swept parameter's value (one group, "all runs", without a parameter); ``groups`` holds
-    (value, equilibrium, conditions) likewise for a swept parameter.
+    (value, equilibrium, conditions) likewise for a swept parameter. Bodies held at a lateral
+    position enter ``lift`` (``analysis.lift_profile``) and ``lift_crossings``, not the distributions
+    and equilibria: their position is imposed, not reached.
     """
 
     collection: xr.Dataset
@@ -38,6 +41,8 @@ class Results:
     comparisons: dict = field(default_factory=dict)
     velocity_errors: list[dict] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    lift: xr.Dataset | None = None
+    lift_crossings: tuple[analysis.LiftCrossing, ...] = ()
 
 
 def has_bodies(collection: xr.Dataset) -> bool:
@@ -79,14 +84,20 @@ def choose_sections(collection: xr.Dataset, settings: AnalysisSettings) -> tuple
 def choose_figures(collection: xr.Dataset, settings: AnalysisSettings, parameter: str | None) -> tuple[tuple[str, ...], list[str]]:
     """The figures to draw: those asked for (or all) that the data allow, and notes on asked-for ones left out."""
     bodies = has_bodies(collection)
+    free = has_bodies(analysis.without_held_bodies(collection))
     possible = {
         "trajectories": bodies,
-        "distributions": bodies,
-        "stable_position": bodies and parameter is not None,
+        "distributions": free,
+        "stable_position": free and parameter is not None,
         "velocity_profile": "velocity_profile" in collection.variables and dimensionless.domain_kind(collection) != "box",
+        "lift_profile": bodies and analysis.has_held_bodies(collection),
     }
-    why = {"trajectories": "the runs have no bodies", "distributions": "the runs have no bodies",
-           "stable_position": "no bodies or no swept parameter", "velocity_profile": "no velocity profile across walls (box domain)"}
+    every_body_held = bodies and not free
+    held = "every body is held at its lateral position"
+    why = {"trajectories": "the runs have no bodies", "distributions": held if every_body_held else "the runs have no bodies",
+           "stable_position": held if every_body_held else "no bodies or no swept parameter",
+           "velocity_profile": "no velocity profile across walls (box domain)",
+           "lift_profile": "no body is held at its lateral position (body_motion 'lateral_held...')"}
     wanted = settings.figures or tuple(possible)
     notes = [f"figure {name!r} left out: {why[name]}" for name in settings.figures or () if not possible[name]]
     return tuple(name for name in wanted if possible[name]), notes
@@ -191,11 +202,19 @@ def analyse(collection: xr.Dataset, settings: AnalysisSettings, references: list
     seed = campaign_seed(collection)
     options = dict(confidence=settings.confidence, method=settings.bootstrap_method, resamples=settings.resamples,
                    seed=seed)
-    if has_bodies(collection):
-        sections_at, times, section_notes = choose_sections(collection, settings)
+    if has_bodies(collection) and analysis.has_held_bodies(collection):
+        results.lift = analysis.lift_profile(collection, window=settings.lift_window, confidence=settings.confidence)
+        results.lift_crossings = analysis.lift_equilibria(results.lift, seed=seed)
+        results.notes.append(f"{results.lift.sizes['held']} bodies held at their lateral position enter the lift "
+                             "profile only, not the distributions and stable positions")
+    free = analysis.without_held_bodies(collection)
+    if has_bodies(free):
+        sections_at, times, section_notes = choose_sections(free, settings)
         results.notes += section_notes
-        for value, runs in run_groups(collection, parameter):
-            group = collection.isel(run=runs)
+        for value, runs in run_groups(free, parameter):
+            group = free.isel(run=runs)
+            if not has_bodies(group):
+                continue                     # every body of these runs is held
             distribution = analysis.radial_distribution(group, sections_at=sections_at, times=times,
                                                         bins=settings.bins, **options)
             curve = analysis.band_width_curve(distribution, resamples=min(settings.resamples, 500), subsamples=4,
@@ -204,7 +223,7 @@ def analyse(collection: xr.Dataset, settings: AnalysisSettings, references: list
             if parameter is not None:
                 equilibrium = analysis.equilibrium(group, window=settings.equilibrium_window, **options)
                 results.groups.append((value, equilibrium, analysis.run_conditions(group)))
-        results.overall = analysis.equilibrium(collection, window=settings.equilibrium_window, **options)
+        results.overall = analysis.equilibrium(free, window=settings.equilibrium_window, **options)
         results.comparisons = _compare(results)
     results.velocity_errors = velocity_errors(collection)
     return results
@@ -222,6 +241,19 @@ def _distribution_metrics(distribution: xr.Dataset) -> list[dict]:
                ("density", "density_low", "density_high", "relative", "relative_low", "relative_high")},
         })
     return rows
+
+
+def lift_metrics(results: Results) -> dict:
+    """The lift profile's rows and its sign changes, with how they were computed."""
+    profile = results.lift
+    names = ("position", "lift", "lift_low", "lift_high", "lift_standard_error", "lift_drift", "samples", "batches")
+    rows = [{"run_id": str(profile["run_id"].values[i]), "body": int(profile["body"].values[i]),
+             "motion": str(profile["motion"].values[i]), **{name: profile[name].values[i].item() for name in names}}
+            for i in range(profile.sizes["held"])]
+    return {"lateral": profile.attrs["lateral_label"], "window": profile.attrs["window"],
+            "batches": profile.attrs["batches"], "confidence": profile.attrs["confidence"],
+            "normalisation": profile.attrs["normalisation"], "profile": rows,
+            "crossings": [crossing.to_dict() for crossing in results.lift_crossings]}
 
 
 def to_metrics(results: Results, provenance: dict, figure_files: dict[str, str]) -> dict:
@@ -244,6 +276,8 @@ def to_metrics(results: Results, provenance: dict, figure_files: dict[str, str])
         "figures": figure_files,
         "velocity_profile": velocity_summary(results),
     }
+    if results.lift is not None:
+        metrics["lift"] = lift_metrics(results)
     if results.distributions:
         first = results.distributions[0][1]
         metrics["distributions"] = {

@@ -8,7 +8,7 @@ from analysis import settings_from_table
 def test_defaults():
     settings = settings_from_table(None)
     assert (settings.bins, settings.confidence, settings.bootstrap_method, settings.resamples,
-            settings.equilibrium_window) == (20, 0.95, "bca", 2000, 0.25)
+            settings.equilibrium_window, settings.lift_window) == (20, 0.95, "bca", 2000, 0.25, 0.5)
     assert settings.sections is None and settings.figures is None and settings.reference == ()
 
 
@@ -23,7 +23,8 @@ def test_values_are_read():
     ({"bins": 1}, "analysis.bins"), ({"confidence": 1.5}, "analysis.confidence"),
     ({"bootstrap_method": "basic"}, "bootstrap_method"), ({"resamples": 10}, "resamples"),
     ({"sections": [-1]}, "analysis.sections"), ({"figures": ["pie"]}, "analysis.figures"),
-    ({"equilibrium_window": 0}, "equilibrium_window"), ({"colour": "red"}, "unknown key"),
+    ({"equilibrium_window": 0}, "equilibrium_window"), ({"lift_window": 1.5}, "lift_window"),
+    ({"colour": "red"}, "unknown key"),
 ])
 def test_errors_name_the_key(table, message):
     with pytest.raises(ValueError, match=message):

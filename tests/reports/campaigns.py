@@ -1,10 +1,11 @@
-"""Synthetic campaign stores for report tests: a pipe Re sweep with an inner annulus, a channel, a fluid-only run."""
+"""Synthetic campaign stores for report tests: a pipe Re sweep with an inner annulus, a channel, a fluid-only run,
+spheres held at swept radial positions."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from tests.analysis.synthetic import mean_velocity, migrating, run_dataset, uniform_disc, write_campaign
+from tests.analysis.synthetic import held_run, mean_velocity, migrating, run_dataset, uniform_disc, write_campaign
 
 
 def pipe_sweep(root, *, replicas=8, analysis=None):
@@ -50,3 +51,17 @@ def fluid_only(root):
              "parameters": {"base.spacing": s}} for i, s in enumerate((1e-4, 5e-5))]
     return write_campaign(root, runs, name="poiseuille", parameters=["base.spacing"])
 
+
+
+def held(root):
+    """One sphere a run held at r/R 0.3 ... 0.85, rotating (lift zero at 0.62) or not (zero at 0.55), Re 60."""
+    rng = np.random.default_rng(5)
+    times = np.linspace(0.0, 0.5, 201)
+    runs = []
+    for motion, crossing in (("lateral_held", 0.62), ("lateral_held_no_rotation", 0.55)):
+        for position in (0.3, 0.45, 0.55, 0.6, 0.65, 0.75, 0.85):
+            lift = 4.0 * (crossing - position) * position + rng.normal(0, 0.05, (len(times), 1))
+            runs.append({"dataset": held_run(times, [position], lift, motion=motion, seed=len(runs)),
+                         "parameters": {"base.body.motion": motion, "placement.lateral_position": position}})
+    return write_campaign(root, runs, name="held", parameters=["placement.lateral_position", "base.body.motion"],
+                          analysis={"parameter": "base.body.motion", "lift_window": 0.5})

@@ -10,7 +10,7 @@ import pytest
 from reports import build_report
 from reports.html import number
 
-from .campaigns import channel, fluid_only, pipe_sweep
+from .campaigns import channel, fluid_only, held, pipe_sweep
 
 
 def formatted_numbers(value, found=None) -> set[str]:
@@ -72,6 +72,7 @@ def test_pipe_sweep_report(tmp_path):
         ["L = 0", "L = 0.08", "L = 0.16", "L = 0.32", "L = 0.69"]
     for text in ("Segre &amp; Silberberg 1961", "Failed runs", "GPU-hours", "Stable positions", "Not compared"):
         assert text in page
+    assert "lift" not in metrics and "Lift profile" not in page
 
 
 def test_channel_report_compares_with_table_2(tmp_path):
@@ -94,6 +95,25 @@ def test_fluid_only_report_shows_velocity_profiles(tmp_path):
     assert "distributions" not in metrics and "Radial distributions" not in page
     assert [round(e["relative_l2_error"], 2) for e in metrics["velocity_profile"]["runs"]] == [0.01, 0.01]
     assert [g["value"] for g in metrics["velocity_profile"]["groups"]] == [5e-05, 1e-04]
+
+
+def test_held_bodies_give_a_lift_profile_and_no_stable_positions_of_their_own(tmp_path):
+    """Spheres held at seven r/R, rotating or not: the lift figure and section, a stable crossing per
+    motion near where the synthetic lift vanishes, and no distributions of positions the solver imposed."""
+    out = tmp_path / "report"
+    page, metrics = check_agreement(out, build_report(held(tmp_path), out),
+                                    ["trajectories", "velocity_profile", "lift_profile"])
+    assert (out / "figures" / "lift_profile.png").is_file()
+    assert "distributions" not in metrics and "Radial distributions" not in page
+    lift = metrics["lift"]
+    assert len(lift["profile"]) == 14 and lift["window"] == 0.5 and lift["lateral"] == "r/R"
+    crossings = {c["motion"]: c for c in lift["crossings"]}
+    assert crossings["lateral_held"]["position"] == pytest.approx(0.62, abs=0.01)
+    assert crossings["lateral_held_no_rotation"]["position"] == pytest.approx(0.55, abs=0.01)
+    assert all(c["stable"] for c in crossings.values()) and len(lift["crossings"]) == 2
+    assert any("held at their lateral position" in note for note in metrics["notes"])
+    for text in ("Lift profile", "Sign changes", "Held bodies"):
+        assert text in page
 
 
 def test_user_reference_csv_is_compared_and_cited(tmp_path):
