@@ -153,16 +153,18 @@ def lift_coefficient(ds: xr.Dataset, force) -> xr.DataArray:
     (``periodic_depth``); a run with cylinders that lacks it is an error.
     """
     a, scale = body_size(ds), lateral_scale(ds)
-    pressure = physical(ds, "density") * physical(ds, "mean_velocity") ** 2
-    coefficient = force * scale**2 / (pressure * a**4)
+    dynamic_pressure = physical(ds, "density") * physical(ds, "mean_velocity") ** 2
+    coefficient = force * scale**2 / (dynamic_pressure * a**4)
     if "body_shape" not in ds.variables or not bool((ds["body_shape"] == "cylinder").any()):
         return coefficient
     cylinder = ds["body_shape"] == "cylinder"
     depth = periodic_depth(ds)
     lacking = cylinder.any("body") & depth.isnull()
     if bool(lacking.any()):
-        runs = list(np.ravel(ds["run_id"].where(lacking, drop=True).values)) if "run_id" in ds.coords else []
-        raise ValueError(f"runs {runs or 'of this dataset'} hold cylinders but their config_json gives no domain.depth "
-                         "(the channel's periodic extent along z, the cylinder's length), which the lift per unit "
-                         "length needs; use result.nc files as pinch's solver writes them")
-    return xr.where(cylinder, force * scale**2 / (pressure * a**3 * depth), coefficient)
+        ids = np.ravel(ds["run_id"].where(lacking, drop=True).values) if "run_id" in ds.coords else []
+        runs = [str(i) for i in ids if str(i)]
+        where = "runs " + ", ".join(runs) if runs else "this run"
+        raise ValueError(f"cylinders in {where}: their lift per unit length needs the channel's periodic depth along z "
+                         "(the cylinder's length), which config_json's domain.depth does not give; use result.nc "
+                         "files as pinch's solver writes them")
+    return xr.where(cylinder, force * scale**2 / (dynamic_pressure * a**3 * depth), coefficient)
