@@ -27,7 +27,7 @@ from .tables import (
 SECTIONS = ("campaign", "base", "sweep", "placement", "scale", "analysis")
 SCALABLE = ("campaign", "base", "sweep", "placement", "analysis")
 DOMAINS = ("pipe", "channel", "duct")
-FIGURES = ("trajectories", "distributions", "stable_position", "velocity_profile")
+FIGURES = ("trajectories", "distributions", "stable_position", "velocity_profile", "lift_profile")
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 #: [base] keys passed to SimulationConfig as they are, with their checks.
@@ -42,7 +42,7 @@ class BodySpec:
     """[base.body]: the shape and material of the campaign's bodies.
 
     radii: semi-axes [m], or radii_ratio: semi-axes over the pipe radius R (channel, duct: the
-    width w); motion: "free", "no_rotation" or "fixed"; density [kg/m^3] or density_ratio (over
+    width w); motion: one of solver.config.BODY_MOTIONS; density [kg/m^3] or density_ratio (over
     the fluid's); neither: neutrally buoyant.
     """
 
@@ -423,6 +423,7 @@ def _parse_analysis(raw: Any, file: str, locate, parameters: tuple[str, ...]) ->
         "figures": list_of(choice(*FIGURES), f"figure names: {', '.join(FIGURES)}"),
         "parameter": text,
         "equilibrium_window": lambda v: None if is_number(v) and 0 < v <= 1 else "must be a number in (0, 1]",
+        "lift_window": lambda v: None if is_number(v) and 0 < v <= 1 else "must be a number in (0, 1]",
     }
     for key, check in checks.items():
         if t.has(key):

@@ -14,7 +14,7 @@ from .kernels import lubrication as lk
 from .kernels.sph import SPHParams
 from .state import DeviceMarkers
 
-MOTION_CODES = {"free": 0, "no_rotation": 1, "fixed": 2}
+MOTION_CODES = {"free": 0, "no_rotation": 1, "fixed": 2, "lateral_held": 3, "lateral_held_no_rotation": 4}
 SHAPE_CODES = {"sphere": 0, "ellipsoid": 1, "cylinder": 2}
 
 #: What a checkpoint keeps of the bodies: the state, the last stage's accelerations (the next step
@@ -31,7 +31,7 @@ def initial_motion(config: SimulationConfig, body: BodyConfig) -> tuple[np.ndarr
 
     Given values are used as they are; None takes the initial flow's velocity at the centre and
     half its vorticity there (so a body starts moving with the fluid). A fixed body starts at rest,
-    a rotation-suppressed one without rotation.
+    a rotation-suppressed one without rotation, a laterally held one without lateral velocity.
     """
     centre = np.asarray(body.position, dtype=float)[None, :]
 
@@ -53,8 +53,10 @@ def initial_motion(config: SimulationConfig, body: BodyConfig) -> tuple[np.ndarr
         omega = np.asarray(body.angular_velocity, dtype=float)
     if body.motion == "fixed":
         velocity, omega = np.zeros(3), np.zeros(3)
-    if body.motion == "no_rotation":
+    if body.motion in ("no_rotation", "lateral_held_no_rotation"):
         omega = np.zeros(3)
+    if body.motion.startswith("lateral_held"):
+        velocity[1:] = 0.0
     if body.shape == "cylinder":
         velocity[2], omega[:2] = 0.0, 0.0
     return velocity, omega

@@ -175,7 +175,7 @@ class HealthConfig:
 
 
 INITIAL_VELOCITIES = ("rest", "steady")
-BODY_MOTIONS = ("free", "no_rotation", "fixed")
+BODY_MOTIONS = ("free", "no_rotation", "fixed", "lateral_held", "lateral_held_no_rotation")
 
 #: Fewest marker spacings per body radius (the smallest semi-axis) the solver accepts.
 MIN_MARKERS_PER_BODY_RADIUS = 2.0
@@ -191,8 +191,11 @@ class BodyConfig:
     (x, y, z, w) taking body-frame vectors to the world frame;
     velocity [m/s], angular_velocity [rad/s]: initial values, world frame; None takes the initial
     flow's velocity at the centre and half its vorticity there (a body moving with the fluid);
-    motion: "free", "no_rotation" (angular velocity held at zero) or "fixed" (held in place; it
-    reports the hydrodynamic force and torque); density: [kg/m^3], None for the fluid's
+    motion: "free", "no_rotation" (angular velocity held at zero), "fixed" (held in place; it
+    reports the hydrodynamic force and torque), "lateral_held" (its lateral position held: it
+    moves along the flow, x, and rotates freely, and the lateral force it reports is the lift at
+    that position; a sweep of such runs gives the lift profile, whose zero crossing is the stable
+    position) or "lateral_held_no_rotation" (the same without rotation); density: [kg/m^3], None for the fluid's
     (neutrally buoyant).
     """
 
@@ -472,6 +475,8 @@ def _validate_bodies(c: SimulationConfig) -> None:
                 _fail(f"{path}.{name}", "must be three finite components or None", value)
         if b.motion not in BODY_MOTIONS:
             _fail(f"{path}.motion", f"must be one of {', '.join(BODY_MOTIONS)}", b.motion)
+        if b.motion.startswith("lateral_held") and isinstance(c.domain, BoxDomain):
+            _fail(f"{path}.motion", "a lateral position needs walls (a pipe, channel or duct), not a box", b.motion)
         if b.density is not None:
             _positive(f"{path}.density", b.density)
         _validate_body_fits(c, k, b)

@@ -177,6 +177,8 @@ class Recorder:
             "body_torque": (vec, stack("torque"), {"units": "N m", "long_name": "torque of the fluid about the body centre"}),
             "body_radii": (("body", "component"), np.array([b.radii for b in self.config.bodies]), {"units": "m", "long_name": "semi-axes of the body"}),
             "body_shape": (("body",), np.array([b.shape for b in self.config.bodies]), {"long_name": "body shape"}),
+            "body_motion": (("body",), np.array([b.motion for b in self.config.bodies]),
+                            {"long_name": "motion mode (solver.BodyConfig.motion)"}),
         }
         lateral = lateral_position(self.config, position)
         if lateral is not None:

@@ -18,6 +18,20 @@ wp.set_module_options({"enable_backward": False})
 MOTION_FREE = wp.constant(0)
 MOTION_NO_ROTATION = wp.constant(1)
 MOTION_FIXED = wp.constant(2)
+MOTION_LATERAL_HELD = wp.constant(3)
+MOTION_LATERAL_HELD_NO_ROTATION = wp.constant(4)
+
+
+@wp.func
+def lateral_held(mode: int) -> bool:
+    """Whether a body of motion ``mode`` keeps its lateral (y, z) position, translating along the flow (x) only."""
+    return mode == MOTION_LATERAL_HELD or mode == MOTION_LATERAL_HELD_NO_ROTATION
+
+
+@wp.func
+def rotation_held(mode: int) -> bool:
+    """Whether a body of motion ``mode`` keeps its orientation (angular velocity held at zero)."""
+    return mode == MOTION_NO_ROTATION or mode == MOTION_LATERAL_HELD_NO_ROTATION
 
 
 @wp.kernel
@@ -156,7 +170,9 @@ def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), a
     dq/dt = q (x) (w', 0) / 2, the quaternion form of Eq. 15, q renormalised (16). F is the pair
     force (marker-wise lubrication included) plus sphere lubrication plus the driving pressure
     gradient's force; T the torque of the marker forces. "no_rotation" holds w = 0;
-    "fixed" holds the body still; planar bodies (cylinders) keep V_z = 0 and rotate about z only.
+    "fixed" holds the body still; "lateral_held" keeps V_y = V_z = 0 (the body translates along
+    the flow only, and the lateral force it feels is the lift at its position), with w = 0 too in
+    "lateral_held_no_rotation"; planar bodies (cylinders) keep V_z = 0 and rotate about z only.
     Centres are wrapped into the periodic box, the wraps counted so the travel can be unwrapped.
     The bodies of a replica that is no longer active (it failed) stay as they are.
     """
@@ -176,6 +192,8 @@ def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), a
     a_lin = (force[k] + lub_force[k] + drive_force[k]) / mass[k]
     if planar[k] == 1:
         a_lin = wp.vec3(a_lin[0], a_lin[1], 0.0)
+    if lateral_held(mode):
+        a_lin = wp.vec3(a_lin[0], 0.0, 0.0)
     position = x0[k] + v[k] * dt
     v[k] = v0[k] + a_lin * dt
     accel[k] = a_lin
@@ -187,8 +205,10 @@ def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), a
             rel[axis] = rel[axis] - float(shift) * params.extent[axis]
             count[axis] = count[axis] + shift
     x[k] = rel + params.origin
+    if lateral_held(mode):
+        x[k] = wp.vec3(x[k][0], x0[k][1], x0[k][2])  # exactly, without the round-off of the wrap
     wraps[k] = count
-    if mode == MOTION_NO_ROTATION:
+    if rotation_held(mode):
         q[k] = q0[k]
         w[k] = wp.vec3(0.0)
         alpha[k] = wp.vec3(0.0)

@@ -209,6 +209,58 @@ def test_cylinder_in_plane_poiseuille_drifts_towards_its_equilibrium(device):
     assert sim.bodies.sample()["velocity"][0, 1] < 0
 
 
+def _held_cylinder(motion, y_over_w=0.4):
+    """The cylinder of the drift test above, held at ``y_over_w`` with ``motion``."""
+    from solver.validation import minimal_periodic_extent
+
+    width, a = 1e-3, 1e-3 / 8
+    dx = width / 16
+    nu = 1e-6
+    v_mean = 12.7 * nu / a
+    return SimulationConfig(
+        domain=ChannelDomain(width=width, length=2 * width, depth=minimal_periodic_extent(dx, 1.4)),
+        spacing=dx, body_force=(12 * nu * v_mean / width**2, 0, 0), initial_velocity="steady",
+        time=TimeConfig(end_time=1.0, sample_interval=1.0),
+        bodies=(BodyConfig.cylinder(a, (width, y_over_w * width, 0.0), motion=motion),))
+
+
+def test_laterally_held_cylinder_moves_with_the_flow_and_feels_the_lift_towards_the_wall(device):
+    """Held at y/w = 0.4 (motion "lateral_held"), the drift test's cylinder keeps its lateral
+    position exactly, travels along the flow, spins with the flow (omega_z < 0, of the order of
+    half the vorticity, 61 rad/s there), and the mean lateral force on it over 300 steps
+    (t* = 0.4) points towards the wall, the lift that drives the free cylinder's drift.
+    Measured: -4.5e-8 N averaged over steps 50-300 (the per-step force is noisy, +-1e-7 N)."""
+    config = _held_cylinder("lateral_held")
+    sim = Simulation(config, device=device)
+    start = sim.bodies.sample()
+    lateral_force = []
+    for _ in range(300):
+        sim.step()
+        lateral_force.append(sim.bodies.sample()["force"][0, 1])
+    end = sim.bodies.sample()
+    assert end["position"][0, 1] == start["position"][0, 1] and end["position"][0, 2] == start["position"][0, 2]
+    assert np.all(end["velocity"][0, 1:] == 0)
+    assert end["travel"][0] > 0.2e-3
+    assert -100 < end["angular_velocity"][0, 2] < -30
+    assert np.mean(lateral_force[50:]) < 0
+
+
+def test_laterally_held_body_without_rotation_neither_moves_across_nor_turns(device):
+    config = _held_cylinder("lateral_held_no_rotation")
+    sim = Simulation(config, device=device)
+    for _ in range(20):
+        sim.step()
+    sample = sim.bodies.sample()
+    assert sample["position"][0, 1] == pytest.approx(0.4e-3, rel=1e-6)
+    assert np.all(sample["velocity"][0, 1:] == 0) and sample["velocity"][0, 0] > 0
+    assert np.all(sample["angular_velocity"][0] == 0)
+
+
+def test_lateral_hold_needs_walls():
+    with pytest.raises(ValueError, match=r"bodies\[0\]\.motion.*needs walls"):
+        box([BodyConfig.sphere(3 * DX, (6 * DX,) * 3, motion="lateral_held")])
+
+
 def test_body_through_a_wall_stops_the_run(device):
     """Validation keeps bodies off the walls at the start; the health check (here after every
     step) stops a run whose body got through one."""
