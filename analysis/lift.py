@@ -181,9 +181,10 @@ def lift_profile(collection: xr.Dataset, *, window: float = 0.5, batches: int = 
 
 @dataclass(frozen=True)
 class LiftCrossing:
-    """Where the lift profile of one motion changes sign: position (r/R or y/w) with its interval,
-    whether it is stable (c_L from + inside to - outside) and the slope dc_L/ds there [c_L per unit
-    lateral position]."""
+    """Where the lift profile of one motion changes sign: position (r/R, or in a channel the y/w of
+    the lower half, as the references quote it) with its interval, whether it is stable (c_L from +
+    inside to - outside) and the slope dc_L/du there, u the distance from the axis (r/R) or the
+    centreline (|y/w - 1/2|) [c_L per unit u]."""
 
     motion: str
     position: float
@@ -206,24 +207,36 @@ def _merge_replicas(position: np.ndarray, lift: np.ndarray, error: np.ndarray):
             np.array([np.sqrt(np.sum(error[g] ** 2)) / len(g) for g in groups]))
 
 
+def _outward_coordinate(position: np.ndarray, domain_kind: str) -> np.ndarray:
+    """u: the distance from the axis (pipe: r/R) or from the centreline (channel, duct: |y/w - 1/2|)."""
+    return position if domain_kind == "pipe" else np.abs(position - 0.5)
+
+
+def _lateral_of(outward: float, domain_kind: str) -> float:
+    """r/R, or the lower half's y/w, at outward coordinate u (the inverse of _outward_coordinate)."""
+    return outward if domain_kind == "pipe" else 0.5 - outward
+
+
 def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[LiftCrossing, ...]:
     """Every sign change of each motion's lift profile, innermost first within a motion.
 
-    Replicas (held positions within ``REPLICA_TOLERANCE``) are averaged first, their standard errors
-    combined. Between neighbouring positions whose mean lifts differ in sign, the crossing is the
+    Positions are taken as the distance u from the axis or the centreline, so that a channel's two
+    halves pool as one profile (reported as the lower half's y/w). Replicas (held positions within
+    ``REPLICA_TOLERANCE``) are averaged first, their standard errors combined. Between neighbouring positions whose mean lifts differ in sign, the crossing is the
     linear interpolation. Its interval (at the profile's confidence): ``draws`` Monte Carlo draws of
     the two bracketing means from normal distributions with their standard errors (seeded by
     ``seed``), the crossing of the line through each draw (outside the bracket too, where a draw
     does not change sign), percentiles of those crossings.
     """
     confidence = float(profile.attrs["confidence"])
+    kind = str(profile.attrs["domain_kind"])
     rng = np.random.default_rng(seed)
     crossings = []
     for motion in sorted(set(profile["motion"].values.tolist())):
         rows = (profile["motion"] == motion).values & np.isfinite(profile["lift"].values) \
             & np.isfinite(profile["position"].values)
-        position, lift, error = _merge_replicas(profile["position"].values[rows], profile["lift"].values[rows],
-                                                profile["lift_standard_error"].values[rows])
+        position, lift, error = _merge_replicas(_outward_coordinate(profile["position"].values[rows], kind),
+                                                profile["lift"].values[rows], profile["lift_standard_error"].values[rows])
         for i in np.flatnonzero(lift[:-1] * lift[1:] < 0):
             inner, outer, step = lift[i], lift[i + 1], position[i + 1] - position[i]
             low, high = float("nan"), float("nan")
@@ -235,7 +248,9 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
                 finite = drawn[np.isfinite(drawn)]
                 if len(finite):
                     low, high = np.percentile(finite, [50 - 50 * confidence, 50 + 50 * confidence])
-            crossings.append(LiftCrossing(motion=str(motion), position=float(position[i] + inner * step / (inner - outer)),
-                                          position_low=float(low), position_high=float(high), stable=bool(inner > 0),
-                                          slope=float((outer - inner) / step)))
+            ends = sorted([_lateral_of(low, kind), _lateral_of(high, kind)])
+            crossings.append(LiftCrossing(motion=str(motion),
+                                          position=_lateral_of(float(position[i] + inner * step / (inner - outer)), kind),
+                                          position_low=float(ends[0]), position_high=float(ends[1]),
+                                          stable=bool(inner > 0), slope=float((outer - inner) / step)))
     return tuple(crossings)

@@ -71,6 +71,24 @@ def test_unstable_crossing_is_flagged_and_each_motion_has_its_own():
     assert unstable.position == pytest.approx(TRUE_CROSSING, abs=0.01) and unstable.slope > 0
 
 
+def test_channel_crossing_pools_both_halves_and_is_quoted_from_the_lower_wall():
+    """Held cylinders in a channel on both sides of the centreline, lift c_L(u) = 0.5 (u0 - u) in the
+    distance u = |y/w - 1/2| from it, u0 = 0.23: outward (towards the wall) near the centreline,
+    inward near the wall. One stable crossing at y/w = 0.5 - u0 = 0.27, found from either half
+    (a linear profile, so that linear interpolation between the held positions is exact)."""
+    times = np.linspace(0.0, 0.5, 401)
+    lower = np.array([0.15, 0.2, 0.25, 0.3, 0.35, 0.4])
+    positions = np.concatenate([lower, 1.0 - lower[::2]])
+    u = np.abs(positions - 0.5)
+    lift = 0.5 * (0.23 - u) + correlated_noise(np.random.default_rng(3), len(times), len(positions), 0.01)
+    ds = held_run(times, positions, lift, domain="channel", shapes="cylinder", width=2e-3, depth=4.5e-4,
+                  body_radius=2.5e-4)
+    crossing, = lift_equilibria(lift_profile(ds))
+    assert crossing.stable and crossing.slope < 0
+    assert crossing.position == pytest.approx(0.27, abs=0.005)
+    assert crossing.position_low < 0.27 < crossing.position_high
+
+
 def constant_force_run(domain, position, force, *, shapes=None, depth=None, body_radius=TABLE3["body_radius"]):
     """One held body centred at ``position`` [m] (y, z) feeling the constant force ``force`` [N]."""
     times = np.linspace(0.0, 1.0, 21)
