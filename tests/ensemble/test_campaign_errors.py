@@ -124,3 +124,20 @@ def test_pinch_run_of_a_bad_file_runs_nothing(tmp_path):
     assert proc.returncode == 2
     assert f"pinch: error: {path}: campaign.replicas: must be a whole number >= 1 (got -2)" in err
     assert not (tmp_path / "store").exists()
+
+
+def test_campaign_schema_accepts_exactly_the_analysis_settings():
+    """The campaign file's [analysis] check (ensemble.schema, which must not import analysis at load)
+    and the analysis settings it feeds list the same figures and the same keys."""
+    import dataclasses
+
+    from analysis.settings import FIGURES, AnalysisSettings
+    from ensemble import schema
+
+    assert schema.FIGURES == FIGURES
+    good = {"lift_window": 0.5, "equilibrium_window": 0.25, "figures": list(FIGURES)}
+    assert set(good) <= {f.name for f in dataclasses.fields(AnalysisSettings)}
+    checked = schema._parse_analysis(good, "f.toml", lambda key: key, ())
+    assert checked == good
+    with pytest.raises(CampaignError, match="lift_window"):
+        schema._parse_analysis({"lift_window": 1.5}, "f.toml", lambda key: key, ())
