@@ -23,6 +23,7 @@ PHYSICAL_ATTRIBUTES = {
     "radius": ("m", "pipe radius R"),
     "width": ("m", "channel gap or duct side w"),
     "length": ("m", "periodic length along x"),
+    "depth": ("m", "channel's periodic extent along z"),
     "density": ("kg m-3", "fluid density rho"),
     "viscosity": ("Pa s", "dynamic viscosity mu"),
     "mean_velocity": ("m s-1", "laminar mean velocity V under the body force"),

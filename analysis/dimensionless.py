@@ -29,8 +29,6 @@ Definitions (SI inputs):
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import xarray as xr
 
@@ -126,31 +124,11 @@ def lateral_position(ds: xr.Dataset) -> xr.DataArray:
     return ds[name]
 
 
-def periodic_depth(ds: xr.Dataset) -> xr.DataArray:
-    """A channel's periodic extent along z, l [m] (a cylinder's length), per run; NaN where not given.
-
-    Read from the run's SimulationConfig (``config_json``, domain.depth): the dataset's attributes
-    do not carry it.
-    """
-    texts = ds["config_json"] if "config_json" in ds.variables else xr.DataArray(ds.attrs.get("config_json", ""))
-    depths = [_depth(str(text)) for text in np.ravel(texts.values)]
-    return xr.DataArray(np.reshape(depths, texts.shape), dims=texts.dims, coords=texts.coords)
-
-
-def _depth(config_json: str) -> float:
-    try:
-        config = json.loads(config_json)
-    except json.JSONDecodeError:
-        return float("nan")
-    depth = config.get("domain", {}).get("depth") if isinstance(config, dict) else None
-    return float("nan") if depth is None else float(depth)
-
-
 def lift_coefficient(ds: xr.Dataset, force) -> xr.DataArray:
     """c_L of a lateral force ``force`` [N] on each body: F_L R^2 / (rho V^2 a^4), a cylinder's per unit length.
 
     Definitions and sources in the module docstring. A cylinder needs the channel's periodic depth
-    (``periodic_depth``); a run with cylinders that lacks it is an error.
+    (attribute ``depth``); a run with cylinders that lacks it is an error.
     """
     a, scale = body_size(ds), lateral_scale(ds)
     dynamic_pressure = physical(ds, "density") * physical(ds, "mean_velocity") ** 2
@@ -158,13 +136,13 @@ def lift_coefficient(ds: xr.Dataset, force) -> xr.DataArray:
     if "body_shape" not in ds.variables or not bool((ds["body_shape"] == "cylinder").any()):
         return coefficient
     cylinder = ds["body_shape"] == "cylinder"
-    depth = periodic_depth(ds)
+    depth = physical(ds, "depth") if "depth" in ds.variables or "depth" in ds.attrs else xr.DataArray(np.nan)
     lacking = cylinder.any("body") & depth.isnull()
     if bool(lacking.any()):
         ids = np.ravel(ds["run_id"].where(lacking, drop=True).values) if "run_id" in ds.coords else []
         runs = [str(i) for i in ids if str(i)]
         where = "runs " + ", ".join(runs) if runs else "this run"
         raise ValueError(f"cylinders in {where}: their lift per unit length needs the channel's periodic depth along z "
-                         "(the cylinder's length), which config_json's domain.depth does not give; use result.nc "
-                         "files as pinch's solver writes them")
+                         "(the cylinder's length, the SimulationConfig's domain.depth), which the attribute depth "
+                         "gives in result.nc files as pinch's solver writes them")
     return xr.where(cylinder, force * scale**2 / (dynamic_pressure * a**3 * depth), coefficient)

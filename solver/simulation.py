@@ -98,7 +98,9 @@ def domain_attributes(config: SimulationConfig) -> dict:
              "smoothing_length": config.smoothing_length, "sound_speed": config.sound_speed}
     if isinstance(d, PipeDomain):
         attrs.update(radius=d.radius, length=d.length)
-    elif isinstance(d, (ChannelDomain, DuctDomain)):
+    elif isinstance(d, ChannelDomain):
+        attrs.update(width=d.width, length=d.length, depth=d.depth)
+    elif isinstance(d, DuctDomain):
         attrs.update(width=d.width, length=d.length)
     if not isinstance(d, BoxDomain):
         attrs.update(mean_velocity=dimensionless.laminar_mean_velocity(d, f, config.body_force),

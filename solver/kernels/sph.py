@@ -33,7 +33,7 @@ from .neighbours import CellGrid, cell_position, separation, stencil_segment, wr
 #: marker in a full support on a cubic lattice at h = 1.4 dx, with room for compression; a marker
 #: with more is evaluated in several rounds.
 NEIGHBOUR_BATCH = wp.constant(128)
-NeighbourBatch = wp.types.vector(length=128, dtype=wp.int32)
+NeighbourBatch = wp.types.vector(length=NEIGHBOUR_BATCH, dtype=wp.int32)
 
 FLUID = wp.constant(0)
 WALL = wp.constant(1)

@@ -51,16 +51,14 @@ def run_dataset(times, lateral=None, travel=None, *, domain="pipe", radius=TABLE
     ``lateral`` and ``travel`` are (time, body) arrays (r/R or y/w, and metres); ``None`` makes a
     fluid-only run. ``body_radius`` is a number or a (body, 3) array of semi-axes; ``shapes`` a name or a list of names.
     ``motions`` (a name or a list of names) adds ``body_motion``; without it the run is one written
-    before that variable existed. ``depth``: a channel's periodic extent along z [m], written into
-    ``config_json`` as the solver's config does (domain.depth); a cylinder's lift needs it.
+    before that variable existed. ``depth``: a channel's periodic extent along z [m], the attribute
+    the solver writes for channels; a cylinder's lift needs it.
     """
     rng = np.random.default_rng(seed)
     times = np.asarray(times, float)
     scale = radius if domain == "pipe" else width
     length = length if length is not None else 8 * scale
     config = {"seed": seed}
-    if depth is not None:
-        config["domain"] = {"kind": domain, "width": width, "length": length, "depth": depth}
     mean = mean_velocity(domain=domain, radius=radius, width=width, density=density, viscosity=viscosity,
                          reynolds=reynolds)
     centres = (np.arange(profile_bins) + 0.5) / profile_bins
@@ -83,6 +81,8 @@ def run_dataset(times, lateral=None, travel=None, *, domain="pipe", radius=TABLE
              "boundary_markers": 200, "steps": 100 * (len(times) - 1), "wall_time": 1.0,
              "marker_evaluations_per_second": 1e7, "warp_version": "1.19.0"}
     attrs["radius" if domain == "pipe" else "width"] = scale
+    if depth is not None:
+        attrs["depth"] = depth
     if lateral is not None:
         lateral, travel = np.asarray(lateral, float), np.asarray(travel, float)
         bodies = lateral.shape[1]
