@@ -197,14 +197,16 @@ class LiftCrossing:
         return asdict(self)
 
 
-def _merge_replicas(position: np.ndarray, lift: np.ndarray, error: np.ndarray):
-    """Sorted distinct positions with the mean lift of their replicas and its standard error."""
+def _merge_replicas(position: np.ndarray, lift: np.ndarray, error: np.ndarray, dof: np.ndarray):
+    """Sorted distinct positions with the mean lift of their replicas, its standard error and its
+    degrees of freedom (the replicas' batches - 1, summed)."""
     order = np.argsort(position)
-    position, lift, error = position[order], lift[order], error[order]
+    position, lift, error, dof = position[order], lift[order], error[order], dof[order]
     starts = np.flatnonzero(np.concatenate([[True], np.diff(position) > REPLICA_TOLERANCE]))
     groups = np.split(np.arange(len(position)), starts[1:])
     return (np.array([position[g].mean() for g in groups]), np.array([lift[g].mean() for g in groups]),
-            np.array([np.sqrt(np.sum(error[g] ** 2)) / len(g) for g in groups]))
+            np.array([np.sqrt(np.sum(error[g] ** 2)) / len(g) for g in groups]),
+            np.array([dof[g].sum() for g in groups]))
 
 
 def _outward_coordinate(position: np.ndarray, domain_kind: str) -> np.ndarray:
@@ -222,11 +224,14 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
 
     Positions are taken as the distance u from the axis or the centreline, so that a channel's two
     halves pool as one profile (reported as the lower half's y/w). Replicas (held positions within
-    ``REPLICA_TOLERANCE``) are averaged first, their standard errors combined. Between neighbouring positions whose mean lifts differ in sign, the crossing is the
-    linear interpolation. Its interval (at the profile's confidence): ``draws`` Monte Carlo draws of
-    the two bracketing means from normal distributions with their standard errors (seeded by
-    ``seed``), the crossing of the line through each draw (outside the bracket too, where a draw
-    does not change sign), percentiles of those crossings.
+    ``REPLICA_TOLERANCE``) are averaged first, their standard errors combined and their degrees of
+    freedom (batches - 1) summed. Between neighbouring positions whose mean lifts differ in sign, the
+    crossing is the linear interpolation. Its interval (at the profile's confidence): ``draws`` Monte
+    Carlo draws of the two bracketing means, each its mean plus its standard error times a Student t
+    variate with its degrees of freedom (a mean of a few batch means is t-distributed, not normal;
+    seeded by ``seed``), the crossing of the line through each draw (outside the bracket too, where a
+    draw does not change sign), percentiles of those crossings. The interval holds the sampling error
+    only, not that of interpolating the profile linearly between the held positions.
     """
     confidence = float(profile.attrs["confidence"])
     kind = str(profile.attrs["domain_kind"])
@@ -235,14 +240,15 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
     for motion in sorted(set(profile["motion"].values.tolist())):
         rows = (profile["motion"] == motion).values & np.isfinite(profile["lift"].values) \
             & np.isfinite(profile["position"].values)
-        position, lift, error = _merge_replicas(_outward_coordinate(profile["position"].values[rows], kind),
-                                                profile["lift"].values[rows], profile["lift_standard_error"].values[rows])
+        position, lift, error, dof = _merge_replicas(
+            _outward_coordinate(profile["position"].values[rows], kind), profile["lift"].values[rows],
+            profile["lift_standard_error"].values[rows], profile["batches"].values[rows] - 1)
         for i in np.flatnonzero(lift[:-1] * lift[1:] < 0):
             inner, outer, step = lift[i], lift[i + 1], position[i + 1] - position[i]
             low, high = float("nan"), float("nan")
             if np.isfinite(error[i]) and np.isfinite(error[i + 1]):
-                drawn_inner = rng.normal(inner, error[i], draws)
-                drawn_outer = rng.normal(outer, error[i + 1], draws)
+                drawn_inner = inner + error[i] * rng.standard_t(dof[i], draws)
+                drawn_outer = outer + error[i + 1] * rng.standard_t(dof[i + 1], draws)
                 with np.errstate(divide="ignore", invalid="ignore"):
                     drawn = position[i] + drawn_inner * step / (drawn_inner - drawn_outer)
                 finite = drawn[np.isfinite(drawn)]

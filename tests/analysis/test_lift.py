@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from scipy import stats
+import xarray as xr
 
 from analysis import batch_means_interval, collect, held_mask, lift_equilibria, lift_profile, without_held_bodies
 
@@ -164,3 +165,27 @@ def test_held_bodies_are_left_out_of_free_body_analyses():
     assert free["body_travel"][:, 1].isnull().all() and np.isfinite(free["body_force"]).all()
     older = run_dataset(times, lateral, travel)
     assert without_held_bodies(older) is older
+
+
+def two_point_profile(rng, batches, sigma=0.3):
+    """A profile held at r/R = 0.5 and 0.7 whose true c_L = 10 (0.62 - r/R) is linear (no interpolation
+    error), each mean that of ``batches`` independent batch means of spread ``sigma``."""
+    positions = np.array([0.5, 0.7])
+    batch_means = (10.0 * (TRUE_CROSSING - positions))[:, None] + rng.normal(0, sigma, (2, batches))
+    return xr.Dataset(
+        {"position": ("held", positions), "lift": ("held", batch_means.mean(1)),
+         "lift_standard_error": ("held", batch_means.std(1, ddof=1) / np.sqrt(batches)),
+         "batches": ("held", np.full(2, batches))},
+        coords={"motion": ("held", np.array(["lateral_held"] * 2, dtype=object))},
+        attrs={"confidence": 0.95, "domain_kind": "pipe"})
+
+
+def test_crossing_interval_covers_the_truth_at_its_confidence_with_few_batches():
+    """With 4 batches a mean is t-distributed with 3 degrees of freedom: the 95% crossing interval holds
+    the true crossing in 93-99.5% of 600 repetitions (normal draws gave 88%)."""
+    rng = np.random.default_rng(0)
+    covered = [low < TRUE_CROSSING < high for low, high in
+               ((c.position_low, c.position_high) for seed in range(600)
+                for c in lift_equilibria(two_point_profile(rng, 4), draws=2000, seed=seed))]
+    assert len(covered) == 600
+    assert 0.93 <= np.mean(covered) <= 0.995
