@@ -121,7 +121,7 @@ def lift_profile(collection: xr.Dataset, *, window: float = 0.5, batches: int = 
     """The lift coefficient of every held body over the last ``window`` fraction of its sampled time span.
 
     One entry per held body (dimension "held"; coordinates ``run_id``, ``run``, ``body``,
-    ``motion``): ``position`` (mean r/R or y/w over the window), ``lift`` (mean c_L), ``lift_low`` /
+    ``motion``, ``reynolds_number``, ``size_ratio``): ``position`` (mean r/R or y/w over the window), ``lift`` (mean c_L), ``lift_low`` /
     ``lift_high`` (batch-means interval at ``confidence``, ``batch_means_interval``),
     ``lift_standard_error``, ``lift_drift`` (mean c_L of the window's second half minus its first: a
     profile that has settled drifts by much less than its interval), ``samples`` and ``batches``.
@@ -138,6 +138,8 @@ def lift_profile(collection: xr.Dataset, *, window: float = 0.5, batches: int = 
     lateral = dimensionless.lateral_position(ds).transpose("run", "body", "time").values
     times = ds["time"].values
     motion = ds["body_motion"].transpose("run", "body").values
+    reynolds = np.broadcast_to(np.asarray(dimensionless.physical(ds, "reynolds_number"), float), (ds.sizes["run"],))
+    size_ratio = dimensionless.size_ratio(ds).transpose("run", "body").values
     rows = []
     for r, b in np.argwhere(held):
         sampled = np.isfinite(coefficient[r, b])
@@ -152,7 +154,7 @@ def lift_profile(collection: xr.Dataset, *, window: float = 0.5, batches: int = 
         position = lateral[r, b][inside & np.isfinite(lateral[r, b])]
         rows.append((str(ds["run_id"].values[r]), int(r), int(b), str(motion[r, b]),
                      float(position.mean()) if len(position) else float("nan"), mean, low, high, error, drift,
-                     len(values), min(batches, len(values))))
+                     len(values), min(batches, len(values)), float(reynolds[r]), float(size_ratio[r, b])))
     columns = list(zip(*rows))
     label = dimensionless.lateral_label(ds)
 
@@ -171,7 +173,9 @@ def lift_profile(collection: xr.Dataset, *, window: float = 0.5, batches: int = 
         coords={"run_id": ("held", np.array(columns[0], dtype=object), {"long_name": "run id"}),
                 "run": ("held", np.array(columns[1]), {"long_name": "index of the run in the collection"}),
                 "body": ("held", np.array(columns[2]), {"long_name": "body index within its run"}),
-                "motion": ("held", np.array(columns[3], dtype=object), {"long_name": "body_motion of the body"})},
+                "motion": ("held", np.array(columns[3], dtype=object), {"long_name": "body_motion of the body"}),
+                "reynolds_number": ("held", np.array(columns[12]), {"long_name": "Reynolds number of the run"}),
+                "size_ratio": ("held", np.array(columns[13]), {"long_name": f"a/{label[-1]} of the body"})},
         attrs={"window": window, "batches": batches, "confidence": confidence, "lateral_label": label,
                "domain_kind": dimensionless.domain_kind(ds),
                "normalisation": "c_L = F_L R^2 / (rho V^2 a^4) with R the pipe radius or channel width, V the mean "
@@ -181,17 +185,23 @@ def lift_profile(collection: xr.Dataset, *, window: float = 0.5, batches: int = 
 
 @dataclass(frozen=True)
 class LiftCrossing:
-    """Where the lift profile of one motion changes sign: position (r/R, or in a channel the y/w of
-    the lower half, as the references quote it) with its interval, whether it is stable (c_L from +
-    inside to - outside) and the slope dc_L/du there, u the distance from the axis (r/R) or the
-    centreline (|y/w - 1/2|) [c_L per unit u]."""
+    """Where the lift profile of one case (a motion at one Reynolds number and size ratio) changes
+    sign: position (r/R, or in a channel the y/w of the lower half, as the references quote it) with
+    its interval, whether it is stable (c_L from + inside to - outside) and the slope dc_L/du there,
+    u the distance from the axis (r/R) or the centreline (|y/w - 1/2|) [c_L per unit u]."""
 
     motion: str
+    reynolds_number: float
+    size_ratio: float
     position: float
     position_low: float
     position_high: float
     stable: bool
     slope: float
+
+    def case(self) -> tuple[str, float | None, float | None]:
+        """(motion, Re, a/R) as ``lift_cases`` lists it."""
+        return self.motion, _significant(self.reynolds_number), _significant(self.size_ratio)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -219,8 +229,37 @@ def _lateral_of(outward: float, domain_kind: str) -> float:
     return outward if domain_kind == "pipe" else 0.5 - outward
 
 
+#: Significant digits to which Re and a/R are rounded when held bodies are grouped into cases.
+CASE_DIGITS = 3
+
+
+def _significant(value: float) -> float | None:
+    """``value`` to ``CASE_DIGITS`` significant digits; None where it is NaN (so that cases compare equal)."""
+    return float(f"{value:.{CASE_DIGITS}g}") if np.isfinite(value) else None
+
+
+def lift_case_keys(profile: xr.Dataset) -> list[tuple[str, float | None, float | None]]:
+    """(motion, Re, a/R) of each held body, rounded (``_significant``); None for a profile without them."""
+    def rounded(name):
+        values = profile[name].values if name in profile.variables else np.full(profile.sizes["held"], np.nan)
+        return [_significant(v) for v in values]
+    return list(zip(profile["motion"].values.tolist(), rounded("reynolds_number"), rounded("size_ratio")))
+
+
+def _or_nan(value: float | None) -> float:
+    return float("nan") if value is None else value
+
+
+def lift_cases(profile: xr.Dataset) -> list[tuple[str, float | None, float | None]]:
+    """The distinct (motion, Re, a/R) of a profile's held bodies, Re and a/R to ``CASE_DIGITS`` digits:
+    each is one lift profile (bodies of different Re or size feel different lifts)."""
+    keys = set(lift_case_keys(profile))
+    return sorted(keys, key=lambda case: [(value is None, 0 if value is None else value) for value in case])
+
+
 def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[LiftCrossing, ...]:
-    """Every sign change of each motion's lift profile, innermost first within a motion.
+    """Every sign change of each case's lift profile (``lift_cases``: bodies of one motion, Re and
+    a/R), innermost first within a case.
 
     Positions are taken as the distance u from the axis or the centreline, so that a channel's two
     halves pool as one profile (reported as the lower half's y/w). Replicas (held positions within
@@ -237,9 +276,10 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
     kind = str(profile.attrs["domain_kind"])
     rng = np.random.default_rng(seed)
     crossings = []
-    for motion in sorted(set(profile["motion"].values.tolist())):
-        rows = (profile["motion"] == motion).values & np.isfinite(profile["lift"].values) \
-            & np.isfinite(profile["position"].values)
+    keys = lift_case_keys(profile)
+    for case in lift_cases(profile):
+        motion, reynolds, size_ratio = case
+        rows = np.array([key == case for key in keys]) & np.isfinite(profile["lift"].values) & np.isfinite(profile["position"].values)
         position, lift, error, dof = _merge_replicas(
             _outward_coordinate(profile["position"].values[rows], kind), profile["lift"].values[rows],
             profile["lift_standard_error"].values[rows], profile["batches"].values[rows] - 1)
@@ -255,7 +295,7 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
                 if len(finite):
                     low, high = np.percentile(finite, [50 - 50 * confidence, 50 + 50 * confidence])
             ends = sorted([_lateral_of(low, kind), _lateral_of(high, kind)])
-            crossings.append(LiftCrossing(motion=str(motion),
+            crossings.append(LiftCrossing(motion=str(motion), reynolds_number=_or_nan(reynolds), size_ratio=_or_nan(size_ratio),
                                           position=_lateral_of(float(position[i] + inner * step / (inner - outer)), kind),
                                           position_low=float(ends[0]), position_high=float(ends[1]),
                                           stable=bool(inner > 0), slope=float((outer - inner) / step)))

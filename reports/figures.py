@@ -13,7 +13,7 @@ import numpy as np
 
 from analysis import dimensionless
 from analysis.compare import LATERAL_COLUMN, matches, run_conditions
-from analysis.lift import REPLICA_TOLERANCE
+from analysis.lift import REPLICA_TOLERANCE, lift_case_keys, lift_cases
 from analysis.reference import lift_zero_crossing
 
 STYLE = {
@@ -392,6 +392,13 @@ def _lift_label(ds, profile) -> str:
     return rf"$c_L = F_L {scale}^2 / (\rho V^2 a^4)$"
 
 
+def _case_label(case, several: bool, scale: str) -> str:
+    """A lift case's legend label: its motion, and its Re and a/R (``scale`` R or w) where the profile has several."""
+    motion, reynolds, size_ratio = case
+    label = MOTION_LABELS.get(motion, motion)
+    return label + (f", Re {reynolds:g}, a/{scale} {size_ratio:g}" if several and reynolds is not None else "")
+
+
 def lift_profile(results):
     """Lift coefficient of held bodies against their lateral position per motion, with batch-means error bars,
     the replicas' means joined, the zero line, the sign changes (stable ones with their interval) and
@@ -400,28 +407,32 @@ def lift_profile(results):
     figure = _figure(4.6, 3.6)
     axis = figure.subplots()
     axis.axhline(0.0, color="0.4", lw=0.8)
-    motions = sorted(set(profile["motion"].values.tolist()))
-    colours = dict(zip(motions, GROUP_COLOURS))
-    for motion in motions:
-        rows = profile.isel(held=np.flatnonzero(profile["motion"].values == motion))
+    cases = lift_cases(profile)
+    keys = lift_case_keys(profile)
+    colours = dict(zip(cases, GROUP_COLOURS))
+    several = len({case[1:] for case in cases}) > 1
+    scale = "R" if dimensionless.domain_kind(ds) == "pipe" else "w"
+    for case in cases:
+        rows = profile.isel(held=[i for i, key in enumerate(keys) if key == case])
         x, lift = rows["position"].values, rows["lift"].values
         errors = [lift - rows["lift_low"].values, rows["lift_high"].values - lift]
-        label = MOTION_LABELS.get(motion, motion)
-        axis.errorbar(x, lift, yerr=errors, fmt="o", ms=3.5, color=colours[motion], capsize=2, lw=0.8, label=label)
+        axis.errorbar(x, lift, yerr=errors, fmt="o", ms=3.5, color=colours[case], capsize=2, lw=0.8,
+                      label=_case_label(case, several, scale))
         distinct = np.unique(np.round(x[np.isfinite(x)] / REPLICA_TOLERANCE)) * REPLICA_TOLERANCE
         means = [np.nanmean(lift[np.abs(x - at) <= REPLICA_TOLERANCE]) for at in distinct]
-        axis.plot(distinct, means, color=colours[motion], lw=0.8)
+        axis.plot(distinct, means, color=colours[case], lw=0.8)
     for crossing in results.lift_crossings:
-        colour = colours[crossing.motion]
+        colour = colours[crossing.case()]
+        label = _case_label(crossing.case(), several, scale)
         if crossing.stable:
             low, high = crossing.position_low, crossing.position_high
             spread = [[max(crossing.position - low, 0.0)], [max(high - crossing.position, 0.0)]] \
                 if np.isfinite(low) and np.isfinite(high) else None
             axis.errorbar([crossing.position], [0.0], xerr=spread, fmt="D", ms=5, color=colour, capsize=3, lw=1.2,
-                          zorder=3, label=f"stable crossing, {MOTION_LABELS.get(crossing.motion, crossing.motion)}")
+                          zorder=3, label=f"stable crossing, {label}")
         else:
             axis.plot([crossing.position], [0.0], "D", ms=5, mfc="white", mec=colour, zorder=3,
-                      label=f"unstable crossing, {MOTION_LABELS.get(crossing.motion, crossing.motion)}")
+                      label=f"unstable crossing, {label}")
     styles: dict = {}
     for label, level in _reference_stable_positions(results, run_conditions(ds)):
         axis.axvline(level, color=_style_of(styles, label)["color"], ls="--", lw=0.9, label=label)

@@ -234,18 +234,20 @@ def _lift_section(metrics: dict, images: dict[str, bytes]) -> str:
              "replicas averaged); its interval is from Monte Carlo draws of the two bracketing means.</p>"]
     if "lift_profile" in images:
         parts.append(_figure("lift_profile", images["lift_profile"]))
-    rows = [[c["motion"], _interval(c["position"], c["position_low"], c["position_high"]), _yes_no(c["stable"]),
-             c["slope"]] for c in lift["crossings"]]
-    parts.append("<h3>Sign changes</h3>" + (_table(["motion", f"{lateral} [interval]", "stable",
-                                                    f"slope dc_L/d({lateral})"], rows, numeric={1, 3})
-                                            if rows else '<p class="muted">The lift does not change sign between the '
-                                                         "held positions.</p>"))
-    rows = [[r["run_id"], r["body"], r["motion"], r["position"], _interval(r["lift"], r["lift_low"], r["lift_high"]),
-             r["lift_drift"], r["samples"]] for r in lift["profile"]]
+    scale = lateral[-1]
+    rows = [[c["motion"], c["reynolds_number"], c["size_ratio"], _interval(c["position"], c["position_low"],
+             c["position_high"]), _yes_no(c["stable"]), c["slope"]] for c in lift["crossings"]]
+    parts.append("<h3>Sign changes</h3><p>One profile per motion, Reynolds number and size ratio.</p>"
+                 + (_table(["motion", "Re", f"a/{scale}", f"{lateral} [interval]", "stable",
+                            f"slope dc_L/du, u the distance from the {'axis' if scale == 'R' else 'centreline'}"],
+                           rows, numeric={1, 2, 3, 5})
+                    if rows else '<p class="muted">The lift does not change sign between the held positions.</p>'))
+    rows = [[r["run_id"], r["body"], r["motion"], r["reynolds_number"], r["position"],
+             _interval(r["lift"], r["lift_low"], r["lift_high"]), r["lift_drift"], r["samples"]] for r in lift["profile"]]
     parts.append("<h3>Held bodies</h3><p>Drift: mean c_L of the window's second half minus its first (settled when "
                  "small against the interval).</p>"
-                 + _table(["run", "body", "motion", lateral, "c_L [interval]", "drift", "samples"], rows,
-                          numeric={1, 3, 4, 5, 6}))
+                 + _table(["run", "body", "motion", "Re", lateral, "c_L [interval]", "drift", "samples"], rows,
+                          numeric={1, 3, 4, 5, 6, 7}))
     return "".join(parts)
 
 

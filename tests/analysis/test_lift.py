@@ -189,3 +189,21 @@ def test_crossing_interval_covers_the_truth_at_its_confidence_with_few_batches()
                 for c in lift_equilibria(two_point_profile(rng, 4), draws=2000, seed=seed))]
     assert len(covered) == 600
     assert 0.93 <= np.mean(covered) <= 0.995
+
+
+def test_runs_at_two_reynolds_numbers_give_a_crossing_each(tmp_path):
+    """Held runs at Re 60 (zero at 0.62) and Re 120 (the same profile moved to zero at 0.72), collected
+    together: one crossing per Re, each at its own zero, not one from the pooled profile."""
+    times = np.linspace(0.0, 0.5, 201)
+    shifted = np.round(POSITIONS + 0.1, 2)
+    runs = [{"dataset": held_run(times, POSITIONS, np.tile(known_profile(POSITIONS), (len(times), 1)),
+                                 reynolds=60.0, seed=1)},
+            {"dataset": held_run(times, shifted, np.tile(known_profile(POSITIONS), (len(times), 1)),
+                                 reynolds=120.0, seed=2)}]
+    profile = lift_profile(collect(write_campaign(tmp_path, runs, name="two_re")))
+    assert sorted(set(profile["reynolds_number"].values.tolist())) == [60.0, 120.0]
+    low, high = lift_equilibria(profile)
+    assert (low.reynolds_number, high.reynolds_number) == (60.0, 120.0)
+    assert low.position == pytest.approx(TRUE_CROSSING, abs=0.01)
+    assert high.position == pytest.approx(TRUE_CROSSING + 0.1, abs=0.01)
+    assert low.size_ratio == high.size_ratio == pytest.approx(profile["size_ratio"].values[0], rel=1e-3)
