@@ -16,17 +16,14 @@ from pathlib import Path
 import numpy as np
 
 
-def first_rates(device: str, steps: int, case: str = "segre_silberberg",
-                pair_loops: str | None = None) -> dict[str, np.ndarray]:
-    """drho/dt and dv/dt (and the bodies' force and torque, if any) of ``case`` after ``steps`` steps;
-    pair_loops: "direct" or "gathered" (kernels.sph), None for the solver's choice."""
+def first_rates(device: str, steps: int, case: str = "segre_silberberg") -> dict[str, np.ndarray]:
+    """drho/dt and dv/dt (and the bodies' force and torque, if any) of ``case`` after ``steps`` steps."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import throughput
 
     from solver import BatchedSimulation
 
-    gather = None if pair_loops is None else pair_loops == "gathered"
-    sim = BatchedSimulation(throughput.configs_of(case), device=device, gather_neighbours=gather)
+    sim = BatchedSimulation(throughput.configs_of(case), device=device)
     for _ in range(steps):
         sim.step()
     integ, m = sim.integrator, sim.markers
@@ -65,13 +62,12 @@ def main(argv=None) -> int:
     parser.add_argument("--device", default="cuda:0")
     parser.add_argument("--steps", type=int, default=5)
     parser.add_argument("--out", default=None)
-    parser.add_argument("--pair-loops", choices=("direct", "gathered"), default=None)
     parser.add_argument("--compare", nargs=2, metavar=("BEFORE", "AFTER"), default=None)
     args = parser.parse_args(argv)
     if args.compare:
         print(compare(*args.compare))
         return 0
-    np.savez(args.out, **first_rates(args.device, args.steps, pair_loops=args.pair_loops))
+    np.savez(args.out, **first_rates(args.device, args.steps))
     return 0
 
 

@@ -126,22 +126,19 @@ def phases(sim, repeats: int = 20) -> dict:
     return out
 
 
-def run_case(case: str, steps: int, device: str, reach: int | None = None, pair_loops: str | None = None) -> dict:
-    """Times ``steps`` steps of ``case``; reach (neighbour cells per search radius) and pair_loops
-    ("direct" or "gathered", kernels.sph) default to the solver's choice for the device."""
+def run_case(case: str, steps: int, device: str, reach: int | None = None) -> dict:
+    """Times ``steps`` steps of ``case``; reach: neighbour cells per search radius (default the solver's)."""
     import warp as wp
 
     from solver import BatchedSimulation
     from solver.integrator import EVALUATIONS_PER_STEP
-    from solver.kernels import sph
     from solver.neighbours import DEFAULT_REACH
 
     configs = configs_of(case)
     wp.init()
     cuda = wp.get_device(device).is_cuda
     before = wp.get_mempool_used_mem_current(device) if cuda else 0
-    gather = None if pair_loops is None else pair_loops == "gathered"
-    sim = BatchedSimulation(configs, device=device, neighbour_reach=reach or DEFAULT_REACH, gather_neighbours=gather)
+    sim = BatchedSimulation(configs, device=device, neighbour_reach=reach or DEFAULT_REACH)
     for _ in range(sim.config.time.control_interval):  # compile, warm up, first health check
         sim.step()
     wp.synchronize_device(device)
@@ -160,7 +157,6 @@ def run_case(case: str, steps: int, device: str, reach: int | None = None, pair_
         "gpu_bytes_per_marker": peak / n if peak is not None else None, "time_step_s": (sim.time - t0) / steps,
         "device": device, "device_name": wp.get_device(device).name, "warp_version": wp.__version__,
         "reach": sim.cells.grid.reach,
-        "pair_loops": "gathered" if sim.integrator.rates_kernel is sph.fluid_rates_gathered else "direct",
     }
     if case == "segre_silberberg":
         per_hour = (sim.time - t0) / wall * 3600.0
@@ -176,7 +172,7 @@ def _line(r: dict) -> str:
     mem = f"{r['gpu_bytes_per_marker']:.0f}" if r["gpu_bytes_per_marker"] is not None else "-"
     text = (f"{r['case']:<18} {r['markers']:>9} markers {r['replicas']:>3} repl  {r['ms_per_step']:8.2f} ms/step  "
             f"{r['marker_evaluations_per_s']:.3e} marker-evals/s  {mem:>4} B/marker  {r['device_name']}  "
-            f"reach {r.get('reach', '?')}, {r.get('pair_loops', 'direct')} pair loops")
+            f"reach {r.get('reach', '?')}")
     if "simulated_seconds_per_gpu_hour" in r:
         text += (f"\n{'':<18} {r['simulated_seconds_per_gpu_hour']:.3g} simulated s per GPU-hour; "
                  f"{PAPER_RUNS} runs of {PAPER_END_TIME:g} s: {r['paper_ensemble_gpu_hours']:.0f} GPU-hours")
@@ -192,14 +188,12 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=0, help="timed steps per case (default: about 2e8 marker-steps)")
     parser.add_argument("--out", default=None, help="JSON file for the results")
     parser.add_argument("--reach", type=int, default=None, help="neighbour cells per search radius (default: the solver's)")
-    parser.add_argument("--pair-loops", choices=("direct", "gathered"), default=None,
-                        help="form of the pair loops (kernels.sph; default: the solver's choice for the device)")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
     if args.case:  # child process: one case, JSON on the last line of stdout
         case, steps = args.case.rsplit("@", 1)
-        print(json.dumps(run_case(case, int(steps), args.device, args.reach, args.pair_loops)))
+        print(json.dumps(run_case(case, int(steps), args.device, args.reach)))
         return 0
 
     results = []
@@ -209,7 +203,6 @@ def main(argv=None) -> int:
         steps = args.steps or max(10, min(500, round(2e8 / (size * replicas))))
         cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{case}@{steps}"]
         cmd += ["--reach", str(args.reach)] if args.reach else []
-        cmd += ["--pair-loops", args.pair_loops] if args.pair_loops else []
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             print(done.stderr[-3000:], file=sys.stderr)

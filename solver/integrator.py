@@ -25,12 +25,10 @@ class Integrator:
     """Launches the kernels of one step on ``markers`` binned by ``cells``, with ``bodies`` if any.
 
     active: per replica, 1 while it runs, 0 once it failed (its markers and bodies then stay put).
-    gather_neighbours: use the pair loops that gather neighbours before evaluating them (kernels.sph
-    docstring; the same result to the bit); None: on CUDA devices, where they avoid warp divergence.
     """
 
     def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, walls, device,
-                 active: wp.array, bodies: BodySystem | None = None, gather_neighbours: bool | None = None):
+                 active: wp.array, bodies: BodySystem | None = None):
         self.m = markers
         self.active = active
         self.cells = cells
@@ -39,10 +37,6 @@ class Integrator:
         self.device = device
         self.bodies = bodies
         self.body_geometry = bodies.geometry if bodies else empty_body_geometry(device)
-        if gather_neighbours is None:
-            gather_neighbours = wp.get_device(device).is_cuda
-        self.xsph_kernel = sph.xsph_correction_gathered if gather_neighbours else sph.xsph_correction
-        self.rates_kernel = sph.fluid_rates_gathered if gather_neighbours else sph.fluid_rates
 
     def _launch(self, kernel, inputs):
         wp.launch(kernel, dim=self.m.count, inputs=inputs, device=self.device)
@@ -57,8 +51,8 @@ class Integrator:
         """drho/dt, dv/dt and the XSPH transport velocity of the current state."""
         m, g, p = self.m, self.cells.grid, self.params
         self._boundary_conditions()
-        self._launch(self.xsph_kernel, [g, m.x, m.replica, m.v, m.rho, m.mass, m.kind, p, m.transport_velocity])
-        self._launch(self.rates_kernel, [g, m.x, m.replica, m.v, m.transport_velocity, m.rho, m.pressure_over_rho2,
+        self._launch(sph.xsph_correction, [g, m.x, m.replica, m.v, m.rho, m.mass, m.kind, p, m.transport_velocity])
+        self._launch(sph.fluid_rates, [g, m.x, m.replica, m.v, m.transport_velocity, m.rho, m.pressure_over_rho2,
                                          m.mass, m.kind, m.marker_id, m.surface_normal, m.surface_depth,
                                          m.boundary_omega, self.walls, self.body_geometry, p, m.drho_dt, m.dv_dt])
 

@@ -123,12 +123,10 @@ class BatchedSimulation:
     same time step, the smallest their stability limits allow. A replica whose health check fails
     is frozen and reported; the others go on. ``run()`` returns, for each config in order, its
     dataset or the SimulationDiverged that ended it. neighbour_reach: neighbour cells per search
-    radius (a speed setting; results agree to round-off). gather_neighbours: the pair loops'
-    form (solver.integrator.Integrator; the same result to the bit), None for the device's best.
+    radius (a speed setting; results agree to round-off).
     """
 
-    def __init__(self, configs, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH,
-                 gather_neighbours: bool | None = None):
+    def __init__(self, configs, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH):
         configs = list(configs)
         if not configs:
             raise ValueError("BatchedSimulation: needs at least one config")
@@ -157,7 +155,7 @@ class BatchedSimulation:
         self.active = wp.ones(len(configs), dtype=wp.int32, device=self.device)
         self.failures: list[SimulationDiverged | None] = [None] * len(configs)
         self.integrator = Integrator(self.markers, self.cells, sph_params(self.config), walls, self.device,
-                                     self.active, self.bodies, gather_neighbours)
+                                     self.active, self.bodies)
         if self.bodies:
             self.bodies.place_markers(self.markers, self.cells.grid)
         self._stats = wp.zeros((len(configs), 5), dtype=float, device=self.device)
@@ -414,13 +412,11 @@ class Simulation(BatchedSimulation):
 
     ``run()`` advances to ``config.time.end_time`` and returns the sampled observables; a broken
     state raises SimulationDiverged (from ``step`` at the health check that found it). The same
-    config on the CPU gives the same result every time. neighbour_reach, gather_neighbours: as
-    for BatchedSimulation.
+    config on the CPU gives the same result every time. neighbour_reach: as for BatchedSimulation.
     """
 
-    def __init__(self, config: SimulationConfig, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH,
-                 gather_neighbours: bool | None = None):
-        super().__init__([config], device, neighbour_reach=neighbour_reach, gather_neighbours=gather_neighbours)
+    def __init__(self, config: SimulationConfig, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH):
+        super().__init__([config], device, neighbour_reach=neighbour_reach)
         self.config = config
         self.fluid_count = self.replica_fluid_counts[0]
         self.boundary_count = self.marker_count - self.fluid_count

@@ -12,13 +12,11 @@ marker's exact distance from the surface (kernels.boundaries), which matters on 
 spacings across. For a rotating body the same extrapolation is applied to the fluid's velocity
 relative to the body's rigid motion, which adds -(beta - 1) omega x x_aw (no_slip_difference).
 
-The two costly pair loops (XSPH, continuity and momentum) come in two forms with the same sums in
-the same order, hence the same result to the bit. The direct form tests each of about 270
-candidates and evaluates the pair at once if it lies within the support (about 81 do): best on a
-CPU. The gathered form (``*_gathered``, for GPUs) first collects the indices of the markers within
-the support, then evaluates the pairs over them: in the direct form the 32 threads of a GPU warp
-take the costly branch whenever any of them has a neighbour at that candidate, i.e. almost always
-(SIMT divergence), so every candidate costs a whole pair evaluation.
+The costly pair loops (XSPH, continuity and momentum) evaluate a candidate as soon as it lies
+within the support. A form that first gathered the ~81 neighbours among the ~270 candidates into
+a per-thread index vector, then evaluated them (to spare a GPU warp the divergent branch at each
+candidate), gave the same sums to the bit but took 2.4x as long on an H100 (10.7 against 4.3 ms
+per stage at 1e6 markers, reports/benchmarks/h100_pair_loops_before_after.json), and was removed.
 """
 
 import warp as wp
@@ -28,12 +26,6 @@ wp.set_module_options({"enable_backward": False})
 
 from .boundaries import BodyGeometry, WallGeometry, distance_to_body, distance_to_wall
 from .neighbours import CellGrid, cell_position, separation, stencil_segment, wrap_position
-
-#: Neighbours a pair loop gathers before it evaluates them (module docstring): above the 81 of a
-#: marker in a full support on a cubic lattice at h = 1.4 dx, with room for compression; a marker
-#: with more is evaluated in several rounds.
-NEIGHBOUR_BATCH = wp.constant(128)
-NeighbourBatch = wp.types.vector(length=NEIGHBOUR_BATCH, dtype=wp.int32)
 
 FLUID = wp.constant(0)
 WALL = wp.constant(1)
@@ -96,13 +88,6 @@ def kernel_gradient(xab: wp.vec3, r: float, p: SPHParams) -> wp.vec3:
         t1 = 1.0 - q
         dw = dw + 12.0 * t1 * t1
     return xab * (p.kernel_norm * p.inv_h * dw / r)
-
-
-@wp.func
-def within_support(grid: CellGrid, xa: wp.vec3, xb: wp.vec3, p: SPHParams) -> bool:
-    """Whether markers at xa and xb (minimum image) are closer than the kernel support 2h."""
-    xab = separation(grid, xa, xb)
-    return wp.dot(xab, xab) < p.support * p.support
 
 
 @wp.func
@@ -211,50 +196,6 @@ def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arra
             if wp.dot(xij, xij) >= params.support * params.support:
                 continue
             dv += xsph_pair(xij, vi, rhoi, v[j], rho[j], mass[j], params)
-    transport_velocity[i] = vi + params.xsph * dv
-
-
-@wp.func
-def _xsph_batch(neighbours: NeighbourBatch, count: int, i: int, grid: CellGrid, x: wp.array(dtype=wp.vec3),
-                v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), mass: wp.array(dtype=float),
-                params: SPHParams, dv: wp.vec3):
-    """dv of marker i plus the XSPH terms of the first ``count`` gathered neighbours."""
-    xi = x[i]
-    vi = v[i]
-    rhoi = rho[i]
-    for n in range(count):
-        j = neighbours[n]
-        dv += xsph_pair(separation(grid, xi, x[j]), vi, rhoi, v[j], rho[j], mass[j], params)
-    return dv
-
-
-@wp.kernel
-def xsph_correction_gathered(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
-                             v: wp.array(dtype=wp.vec3),
-                             rho: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
-                             params: SPHParams, transport_velocity: wp.array(dtype=wp.vec3)):
-    """xsph_correction with the neighbours gathered first (module docstring): the same sums, for GPUs."""
-    i = wp.tid()
-    vi = v[i]
-    if kind[i] != FLUID:
-        transport_velocity[i] = vi
-        return
-    xi = x[i]
-    dv = wp.vec3(0.0)
-    neighbours = NeighbourBatch()
-    count = int(0)
-    cp = cell_position(grid, xi)
-    rep = replica[i]
-    for s in range(grid.segments):
-        seg = stencil_segment(grid, cp, rep, s)
-        for j in range(seg[0], seg[1]):
-            if within_support(grid, xi, x[j], params):
-                neighbours[count] = j
-                count += 1
-                if count == NEIGHBOUR_BATCH:
-                    dv = _xsph_batch(neighbours, count, i, grid, x, v, rho, mass, params, dv)
-                    count = 0
-    dv = _xsph_batch(neighbours, count, i, grid, x, v, rho, mass, params, dv)
     transport_velocity[i] = vi + params.xsph * dv
 
 
@@ -389,68 +330,6 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
             drho += d
             acc += a
     drho_dt[i] = rhoi * drho
-    dv_dt[i] = acc + params.body_force
-
-
-@wp.func
-def _fluid_batch(neighbours: NeighbourBatch, count: int, i: int, grid: CellGrid, x: wp.array(dtype=wp.vec3),
-                 v: wp.array(dtype=wp.vec3), transport_velocity: wp.array(dtype=wp.vec3),
-                 rho: wp.array(dtype=float), pressure_over_rho2: wp.array(dtype=float),
-                 mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
-                 surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
-                 boundary_omega: wp.array(dtype=wp.vec3), walls: WallGeometry, bodies: BodyGeometry,
-                 params: SPHParams, drho: float, acc: wp.vec3):
-    """drho and acc of fluid marker i plus the terms of the first ``count`` gathered neighbours."""
-    xi = x[i]
-    vi = v[i]
-    ti = transport_velocity[i]
-    rhoi = rho[i]
-    pi_over_rho2 = pressure_over_rho2[i]
-    for n in range(count):
-        j = neighbours[n]
-        xij = separation(grid, xi, x[j])
-        d, a = fluid_pair_rates(j, xij, wp.dot(xij, xij), grid, v, transport_velocity, rho, pressure_over_rho2, mass,
-                                kind, marker_id, surface_normal, surface_depth, boundary_omega, xi, vi, ti, rhoi,
-                                pi_over_rho2, walls, bodies, params)
-        drho += d
-        acc += a
-    return drho, acc
-
-
-@wp.kernel
-def fluid_rates_gathered(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
-                         v: wp.array(dtype=wp.vec3),
-                         transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
-                         pressure_over_rho2: wp.array(dtype=float), mass: wp.array(dtype=float),
-                         kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
-                         surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
-                         boundary_omega: wp.array(dtype=wp.vec3), walls: WallGeometry, bodies: BodyGeometry,
-                         params: SPHParams, drho_dt: wp.array(dtype=float), dv_dt: wp.array(dtype=wp.vec3)):
-    """fluid_rates with the neighbours gathered first (module docstring): the same sums, for GPUs."""
-    i = wp.tid()
-    if kind[i] != FLUID:
-        return
-    xi = x[i]
-    drho = float(0.0)
-    acc = wp.vec3(0.0)
-    neighbours = NeighbourBatch()
-    count = int(0)
-    cp = cell_position(grid, xi)
-    rep = replica[i]
-    for s in range(grid.segments):
-        seg = stencil_segment(grid, cp, rep, s)
-        for j in range(seg[0], seg[1]):
-            if j != i and within_support(grid, xi, x[j], params):
-                neighbours[count] = j
-                count += 1
-                if count == NEIGHBOUR_BATCH:
-                    drho, acc = _fluid_batch(neighbours, count, i, grid, x, v, transport_velocity, rho,
-                                             pressure_over_rho2, mass, kind, marker_id, surface_normal, surface_depth,
-                                             boundary_omega, walls, bodies, params, drho, acc)
-                    count = 0
-    drho, acc = _fluid_batch(neighbours, count, i, grid, x, v, transport_velocity, rho, pressure_over_rho2, mass, kind,
-                             marker_id, surface_normal, surface_depth, boundary_omega, walls, bodies, params, drho, acc)
-    drho_dt[i] = rho[i] * drho
     dv_dt[i] = acc + params.body_force
 
 

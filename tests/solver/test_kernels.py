@@ -101,15 +101,12 @@ def _all_pairs_rates(sim) -> tuple[np.ndarray, np.ndarray]:
     return drho, dv + np.asarray(cfg.body_force)
 
 
-@pytest.mark.parametrize("reach, smoothing_ratio, cells, gather", [
-    (1, 1.4, (9, 10, 11), False), (2, 1.4, (9, 10, 11), False), (3, 1.4, (9, 10, 11), False),
-    (2, 1.4, (9, 10, 11), True), (2, 2.0, (13, 14, 15), True)])
-def test_cell_list_rates_match_all_pairs_to_float32_roundoff(reach, smoothing_ratio, cells, gather, device):
-    """The optimised rates (cell-sorted markers, trimmed stencils, pressure once per marker,
-    in the direct and the gathered form of the pair loops) equal a float64 all-pairs sum of the same
-    equations to float32 round-off, for a jittered periodic box with random velocities and
-    densities. At h = 2 dx a marker has about 270 neighbours, so the gathered loops evaluate them
-    in three batches of at most sph.NEIGHBOUR_BATCH."""
+@pytest.mark.parametrize("reach, smoothing_ratio, cells", [
+    (1, 1.4, (9, 10, 11)), (2, 1.4, (9, 10, 11)), (3, 1.4, (9, 10, 11)), (2, 2.0, (13, 14, 15))])
+def test_cell_list_rates_match_all_pairs_to_float32_roundoff(reach, smoothing_ratio, cells, device):
+    """The optimised rates (cell-sorted markers, trimmed stencils, pressure once per marker) equal a
+    float64 all-pairs sum of the same equations to float32 round-off, for a jittered periodic box
+    with random velocities and densities, at h = 1.4 dx and at h = 2 dx (about 270 neighbours)."""
     from solver import BoxDomain, FluidConfig, Simulation, TimeConfig
 
     dx = 1e-4
@@ -117,7 +114,7 @@ def test_cell_list_rates_match_all_pairs_to_float32_roundoff(reach, smoothing_ra
                               smoothing_ratio=smoothing_ratio,
                               fluid=FluidConfig(reference_velocity=1e-2), body_force=(0.1, 0.0, 0.0),
                               time=TimeConfig(end_time=1e-3, sample_interval=1e-3))
-    sim = Simulation(config, device=device, neighbour_reach=reach, gather_neighbours=gather)
+    sim = Simulation(config, device=device, neighbour_reach=reach)
     rng = np.random.default_rng(1)
     sim.set_fluid_velocities(rng.normal(0, 1e-2, (sim.fluid_count, 3)))
     sim.markers.rho.assign((sim.markers.rho.numpy() * (1 + rng.uniform(-0.01, 0.01, sim.marker_count))).astype(np.float32))
@@ -129,31 +126,3 @@ def test_cell_list_rates_match_all_pairs_to_float32_roundoff(reach, smoothing_ra
     drho_ref, dv_ref = _all_pairs_rates(sim)
     np.testing.assert_allclose(drho, drho_ref, rtol=0, atol=5e-6 * np.abs(drho_ref).max())
     np.testing.assert_allclose(dv, dv_ref, rtol=0, atol=5e-6 * np.abs(dv_ref).max())
-
-
-def test_gathered_pair_loops_give_the_direct_loops_result_to_the_bit(device):
-    """The two forms of the pair loops (kernels.sph docstring) over a channel with walls and a
-    rotating sphere, after a few steps: the same rates and body loads, bitwise."""
-    from solver import BodyConfig, ChannelDomain, Simulation, TimeConfig
-
-    dx = 1e-4
-    config = SimulationConfig(
-        domain=ChannelDomain(width=14 * dx, length=12 * dx, depth=12 * dx, top_wall_velocity=1e-3), spacing=dx,
-        initial_velocity="steady", jitter=0.1, seed=3, time=TimeConfig(end_time=1.0, sample_interval=1.0),
-        bodies=(BodyConfig.sphere(3 * dx, (6 * dx, 6 * dx, 6 * dx), angular_velocity=(0.0, 0.0, -2.0)),))
-    results = []
-    for gather in (False, True):
-        sim = Simulation(config, device=device, gather_neighbours=gather)
-        for _ in range(3):
-            sim.step()
-        sim.integrator.sort()
-        sim.bodies.place_markers(sim.markers, sim.cells.grid)
-        sim.integrator.evaluate_rates()
-        sim.bodies.compute_loads(sim.markers, sim.cells.grid, sim.integrator.params)
-        order = np.argsort(sim.markers.marker_id.numpy())
-        results.append([sim.markers.drho_dt.numpy()[order], sim.markers.dv_dt.numpy()[order],
-                        sim.markers.transport_velocity.numpy()[order], sim.bodies.force.numpy(),
-                        sim.bodies.torque.numpy()])
-    for direct, gathered in zip(*results):
-        assert np.abs(direct).max() > 0
-        np.testing.assert_array_equal(direct, gathered)
