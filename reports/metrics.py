@@ -104,8 +104,13 @@ def choose_figures(collection: xr.Dataset, settings: AnalysisSettings, parameter
 
 
 def choose_parameter(collection: xr.Dataset, settings: AnalysisSettings) -> tuple[str | None, list[str]]:
-    """The swept parameter of the stable-position figure: the one asked for, else the only one swept."""
-    swept = [p for p in json.loads(collection.attrs.get("parameters", "[]")) if p in collection.coords]
+    """The swept parameter of the stable-position figure: the one asked for, else the only one swept.
+
+    A sweep key that takes a single value in the collection (a sweep of one, as a scale that varies
+    another key keeps a release position fixed) is not swept.
+    """
+    swept = [p for p in json.loads(collection.attrs.get("parameters", "[]"))
+             if p in collection.coords and len(set(np.ravel(collection[p].values).tolist())) > 1]
     if settings.parameter is not None:
         if settings.parameter not in collection.coords:
             raise ValueError(f"manifest.json analysis.parameter: {settings.parameter!r} is not a parameter of the "

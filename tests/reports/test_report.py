@@ -175,3 +175,21 @@ def test_swept_campaign_keys_map_onto_the_run_conditions_references_are_tabulate
     from reports import figures
 
     assert figures._parameter_key(parameter) == key
+
+
+def test_a_sweep_key_with_one_value_is_not_a_swept_parameter():
+    """cylinder_2d's gpu_period sweeps the period over three values at one release position: the
+    period is the parameter of its figures; two keys of several values each need analysis.parameter."""
+    import xarray as xr
+
+    from analysis import AnalysisSettings
+    from reports.metrics import choose_parameter
+
+    def collection(release, period):
+        return xr.Dataset(coords={"placement.lateral_position": ("run", release), "base.length_in_body_radii": ("run", period)},
+                          attrs={"parameters": json.dumps(["placement.lateral_position", "base.length_in_body_radii"])})
+
+    assert choose_parameter(collection([0.16] * 3, [8.0, 16.0, 32.0]), AnalysisSettings()) == \
+        ("base.length_in_body_radii", [])
+    parameter, notes = choose_parameter(collection([0.16, 0.84, 0.16], [8.0, 16.0, 32.0]), AnalysisSettings())
+    assert parameter is None and "several swept parameters" in notes[0]
