@@ -18,7 +18,7 @@ __all__ = [
     "AnalysisSettings", "Annulus", "Equilibrium", "LiftCrossing", "Reference", "band_width_curve", "batch_means_interval",
     "collect", "compare_distribution", "compare_equilibrium", "compare_inner_annulus", "distribution_from_positions",
     "equilibrium", "equilibrium_by_parameter", "equilibrium_from_positions", "find_annuli", "has_held_bodies",
-    "held_mask", "late_time_positions", "lateral_force", "lift_case_keys", "lift_cases", "lift_equilibria", "lift_profile", "load_reference",
-    "load_references", "outward_direction", "radial_distribution", "read_manifest", "run_conditions",
+    "held_mask", "late_time_positions", "lateral_force", "lift_case_keys", "lift_cases", "lift_equilibria", "lift_profile",
+    "load_reference", "load_references", "outward_direction", "radial_distribution", "read_manifest", "run_conditions",
     "settings_from_table", "shipped_references", "without_held_bodies", "write_collection",
 ]

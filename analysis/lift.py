@@ -121,8 +121,8 @@ def lift_profile(collection: xr.Dataset, *, window: float = 0.5, batches: int = 
     """The lift coefficient of every held body over the last ``window`` fraction of its sampled time span.
 
     One entry per held body (dimension "held"; coordinates ``run_id``, ``run``, ``body``,
-    ``motion``, ``reynolds_number``, ``size_ratio``): ``position`` (mean r/R or y/w over the window), ``lift`` (mean c_L), ``lift_low`` /
-    ``lift_high`` (batch-means interval at ``confidence``, ``batch_means_interval``),
+    ``motion``, ``reynolds_number``, ``size_ratio``): ``position`` (mean r/R or y/w over the
+    window), ``lift`` (mean c_L), ``lift_low`` / ``lift_high`` (batch-means interval at ``confidence``, ``batch_means_interval``),
     ``lift_standard_error``, ``lift_drift`` (mean c_L of the window's second half minus its first: a
     profile that has settled drifts by much less than its interval), ``samples`` and ``batches``.
     Takes a collection (``analysis.collect``) or one run's dataset.
@@ -199,7 +199,7 @@ class LiftCrossing:
     stable: bool
     slope: float
 
-    def case(self) -> tuple[str, float | None, float | None]:
+    def case(self) -> tuple[str, float, float]:
         """(motion, Re, a/R) as ``lift_cases`` lists it."""
         return self.motion, _significant(self.reynolds_number), _significant(self.size_ratio)
 
@@ -233,28 +233,20 @@ def _lateral_of(outward: float, domain_kind: str) -> float:
 CASE_DIGITS = 3
 
 
-def _significant(value: float) -> float | None:
-    """``value`` to ``CASE_DIGITS`` significant digits; None where it is NaN (so that cases compare equal)."""
-    return float(f"{value:.{CASE_DIGITS}g}") if np.isfinite(value) else None
+def _significant(value: float) -> float:
+    return float(f"{value:.{CASE_DIGITS}g}")
 
 
-def lift_case_keys(profile: xr.Dataset) -> list[tuple[str, float | None, float | None]]:
-    """(motion, Re, a/R) of each held body, rounded (``_significant``); None for a profile without them."""
-    def rounded(name):
-        values = profile[name].values if name in profile.variables else np.full(profile.sizes["held"], np.nan)
-        return [_significant(v) for v in values]
-    return list(zip(profile["motion"].values.tolist(), rounded("reynolds_number"), rounded("size_ratio")))
+def lift_case_keys(profile: xr.Dataset) -> list[tuple[str, float, float]]:
+    """(motion, Re, a/R) of each held body of a ``lift_profile``, Re and a/R to ``CASE_DIGITS`` digits."""
+    return [(str(motion), _significant(reynolds), _significant(size_ratio)) for motion, reynolds, size_ratio in
+            zip(profile["motion"].values, profile["reynolds_number"].values, profile["size_ratio"].values)]
 
 
-def _or_nan(value: float | None) -> float:
-    return float("nan") if value is None else value
-
-
-def lift_cases(profile: xr.Dataset) -> list[tuple[str, float | None, float | None]]:
-    """The distinct (motion, Re, a/R) of a profile's held bodies, Re and a/R to ``CASE_DIGITS`` digits:
-    each is one lift profile (bodies of different Re or size feel different lifts)."""
-    keys = set(lift_case_keys(profile))
-    return sorted(keys, key=lambda case: [(value is None, 0 if value is None else value) for value in case])
+def lift_cases(profile: xr.Dataset) -> list[tuple[str, float, float]]:
+    """The distinct (motion, Re, a/R) of a profile's held bodies (``lift_case_keys``): each is one lift
+    profile, since bodies of different Re or size feel different lifts."""
+    return sorted(set(lift_case_keys(profile)))
 
 
 def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[LiftCrossing, ...]:
@@ -279,7 +271,8 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
     keys = lift_case_keys(profile)
     for case in lift_cases(profile):
         motion, reynolds, size_ratio = case
-        rows = np.array([key == case for key in keys]) & np.isfinite(profile["lift"].values) & np.isfinite(profile["position"].values)
+        rows = np.array([key == case for key in keys]) & np.isfinite(profile["lift"].values) \
+            & np.isfinite(profile["position"].values)
         position, lift, error, dof = _merge_replicas(
             _outward_coordinate(profile["position"].values[rows], kind), profile["lift"].values[rows],
             profile["lift_standard_error"].values[rows], profile["batches"].values[rows] - 1)
@@ -295,7 +288,7 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
                 if len(finite):
                     low, high = np.percentile(finite, [50 - 50 * confidence, 50 + 50 * confidence])
             ends = sorted([_lateral_of(low, kind), _lateral_of(high, kind)])
-            crossings.append(LiftCrossing(motion=str(motion), reynolds_number=_or_nan(reynolds), size_ratio=_or_nan(size_ratio),
+            crossings.append(LiftCrossing(motion=motion, reynolds_number=reynolds, size_ratio=size_ratio,
                                           position=_lateral_of(float(position[i] + inner * step / (inner - outer)), kind),
                                           position_low=float(ends[0]), position_high=float(ends[1]),
                                           stable=bool(inner > 0), slope=float((outer - inner) / step)))

@@ -396,7 +396,7 @@ def _case_label(case, several: bool, scale: str) -> str:
     """A lift case's legend label: its motion, and its Re and a/R (``scale`` R or w) where the profile has several."""
     motion, reynolds, size_ratio = case
     label = MOTION_LABELS.get(motion, motion)
-    return label + (f", Re {reynolds:g}, a/{scale} {size_ratio:g}" if several and reynolds is not None else "")
+    return label + (f", Re {reynolds:g}, a/{scale} {size_ratio:g}" if several else "")
 
 
 def lift_profile(results):

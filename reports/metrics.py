@@ -251,11 +251,10 @@ def _distribution_metrics(distribution: xr.Dataset) -> list[dict]:
 def lift_metrics(results: Results) -> dict:
     """The lift profile's rows and its sign changes, with how they were computed."""
     profile = results.lift
-    names = ("position", "lift", "lift_low", "lift_high", "lift_standard_error", "lift_drift", "samples", "batches")
+    names = ("reynolds_number", "size_ratio", "position", "lift", "lift_low", "lift_high", "lift_standard_error",
+             "lift_drift", "samples", "batches")
     rows = [{"run_id": str(profile["run_id"].values[i]), "body": int(profile["body"].values[i]),
-             "motion": str(profile["motion"].values[i]), **{name: profile[name].values[i].item() for name in names},
-             **{name: float(profile[name].values[i]) if name in profile.variables else float("nan")
-                for name in ("reynolds_number", "size_ratio")}}
+             "motion": str(profile["motion"].values[i]), **{name: profile[name].values[i].item() for name in names}}
             for i in range(profile.sizes["held"])]
     return {"lateral": profile.attrs["lateral_label"], "window": profile.attrs["window"],
             "batches": profile.attrs["batches"], "confidence": profile.attrs["confidence"],

@@ -176,7 +176,8 @@ def two_point_profile(rng, batches, sigma=0.3):
         {"position": ("held", positions), "lift": ("held", batch_means.mean(1)),
          "lift_standard_error": ("held", batch_means.std(1, ddof=1) / np.sqrt(batches)),
          "batches": ("held", np.full(2, batches))},
-        coords={"motion": ("held", np.array(["lateral_held"] * 2, dtype=object))},
+        coords={"motion": ("held", np.array(["lateral_held"] * 2, dtype=object)),
+                "reynolds_number": ("held", np.full(2, 60.0)), "size_ratio": ("held", np.full(2, 0.1))},
         attrs={"confidence": 0.95, "domain_kind": "pipe"})
 
 
