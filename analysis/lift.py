@@ -187,8 +187,9 @@ def lift_profile(collection: xr.Dataset, *, window: float = 0.5, batches: int = 
 class LiftCrossing:
     """Where the lift profile of one case (a motion at one Reynolds number and size ratio) changes
     sign: position (r/R, or in a channel the y/w of the lower half, as the references quote it) with
-    its interval, whether it is stable (c_L from + inside to - outside) and the slope dc_L/du there,
-    u the distance from the axis (r/R) or the centreline (|y/w - 1/2|) [c_L per unit u]."""
+    its interval (sampling error only) and the error of its linear interpolation
+    (``_interpolation_error``), whether it is stable (c_L from + inside to - outside) and the slope
+    dc_L/du there, u the distance from the axis (r/R) or the centreline (|y/w - 1/2|) [c_L per unit u]."""
 
     motion: str
     reynolds_number: float
@@ -196,6 +197,7 @@ class LiftCrossing:
     position: float
     position_low: float
     position_high: float
+    interpolation_error: float
     stable: bool
     slope: float
 
@@ -249,6 +251,22 @@ def lift_cases(profile: xr.Dataset) -> list[tuple[str, float, float]]:
     return sorted(set(lift_case_keys(profile)))
 
 
+def _interpolation_error(position: np.ndarray, lift: np.ndarray, i: int, crossing: float) -> float:
+    """How far the linear crossing between positions i and i + 1 lies from the zero of a parabola
+    through the bracket and one neighbour (i - 1 or i + 2), the larger over the neighbours there are;
+    NaN with no neighbour. On a profile as curved as a parabola it is the linear interpolation's error."""
+    distances = []
+    for first in (i - 1, i):
+        if first < 0 or first + 3 > len(position):
+            continue
+        roots = np.roots(np.polyfit(position[first:first + 3], lift[first:first + 3], 2))
+        inside = roots[np.isreal(roots)].real
+        inside = inside[(inside >= position[i]) & (inside <= position[i + 1])]
+        if len(inside):
+            distances.append(float(np.min(np.abs(inside - crossing))))
+    return max(distances) if distances else float("nan")
+
+
 def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[LiftCrossing, ...]:
     """Every sign change of each case's lift profile (``lift_cases``: bodies of one motion, Re and
     a/R), innermost first within a case.
@@ -262,7 +280,7 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
     variate with its degrees of freedom (a mean of a few batch means is t-distributed, not normal;
     seeded by ``seed``), the crossing of the line through each draw (outside the bracket too, where a
     draw does not change sign), percentiles of those crossings. The interval holds the sampling error
-    only, not that of interpolating the profile linearly between the held positions.
+    only; ``interpolation_error`` estimates that of interpolating linearly between the held positions.
     """
     confidence = float(profile.attrs["confidence"])
     kind = str(profile.attrs["domain_kind"])
@@ -278,6 +296,7 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
             profile["lift_standard_error"].values[rows], profile["batches"].values[rows] - 1)
         for i in np.flatnonzero(lift[:-1] * lift[1:] < 0):
             inner, outer, step = lift[i], lift[i + 1], position[i + 1] - position[i]
+            crossing = float(position[i] + inner * step / (inner - outer))
             low, high = float("nan"), float("nan")
             if np.isfinite(error[i]) and np.isfinite(error[i + 1]):
                 drawn_inner = inner + error[i] * rng.standard_t(dof[i], draws)
@@ -289,7 +308,8 @@ def lift_equilibria(profile: xr.Dataset, *, draws: int = 4000, seed=0) -> tuple[
                     low, high = np.percentile(finite, [50 - 50 * confidence, 50 + 50 * confidence])
             ends = sorted([_lateral_of(low, kind), _lateral_of(high, kind)])
             crossings.append(LiftCrossing(motion=motion, reynolds_number=reynolds, size_ratio=size_ratio,
-                                          position=_lateral_of(float(position[i] + inner * step / (inner - outer)), kind),
+                                          position=_lateral_of(crossing, kind),
                                           position_low=float(ends[0]), position_high=float(ends[1]),
+                                          interpolation_error=_interpolation_error(position, lift, i, crossing),
                                           stable=bool(inner > 0), slope=float((outer - inner) / step)))
     return tuple(crossings)

@@ -236,11 +236,13 @@ def _lift_section(metrics: dict, images: dict[str, bytes]) -> str:
         parts.append(_figure("lift_profile", images["lift_profile"]))
     scale = lateral[-1]
     rows = [[c["motion"], c["reynolds_number"], c["size_ratio"], _interval(c["position"], c["position_low"],
-             c["position_high"]), _yes_no(c["stable"]), c["slope"]] for c in lift["crossings"]]
-    parts.append("<h3>Sign changes</h3><p>One profile per motion, Reynolds number and size ratio.</p>"
-                 + (_table(["motion", "Re", f"a/{scale}", f"{lateral} [interval]", "stable",
+             c["position_high"]), c["interpolation_error"], _yes_no(c["stable"]), c["slope"]] for c in lift["crossings"]]
+    parts.append("<h3>Sign changes</h3><p>One profile per motion, Reynolds number and size ratio. The interval is "
+                 "the sampling error's; the interpolation error is how far the linear crossing lies from the zero of "
+                 "a parabola through the bracket and a neighbouring position.</p>"
+                 + (_table(["motion", "Re", f"a/{scale}", f"{lateral} [interval]", "interpolation error", "stable",
                             f"slope dc_L/du, u the distance from the {'axis' if scale == 'R' else 'centreline'}"],
-                           rows, numeric={1, 2, 3, 5})
+                           rows, numeric={1, 2, 3, 4, 6})
                     if rows else '<p class="muted">The lift does not change sign between the held positions.</p>'))
     rows = [[r["run_id"], r["body"], r["motion"], r["reynolds_number"], r["position"],
              _interval(r["lift"], r["lift_low"], r["lift_high"]), r["lift_drift"], r["samples"]] for r in lift["profile"]]

@@ -208,3 +208,17 @@ def test_runs_at_two_reynolds_numbers_give_a_crossing_each(tmp_path):
     assert low.position == pytest.approx(TRUE_CROSSING, abs=0.01)
     assert high.position == pytest.approx(TRUE_CROSSING + 0.1, abs=0.01)
     assert low.size_ratio == high.size_ratio == pytest.approx(profile["size_ratio"].values[0], rel=1e-3)
+
+
+def test_interpolation_error_is_the_linear_crossings_distance_from_a_parabolic_profiles_zero():
+    """Noise-free c_L = 4 (0.62 - r/R) r/R held at 0.05 steps: the linear crossing between 0.60 and 0.65
+    misses 0.62 by 0.0010, and interpolation_error, from parabolas through the bracket and a neighbour,
+    says so; with only the two bracketing positions there is no estimate."""
+    times = np.linspace(0.0, 0.5, 41)
+    ds = held_run(times, POSITIONS, np.tile(known_profile(POSITIONS), (len(times), 1)))
+    crossing, = lift_equilibria(lift_profile(ds))
+    assert abs(crossing.position - TRUE_CROSSING) == pytest.approx(0.00095, abs=1e-4)
+    assert crossing.interpolation_error == pytest.approx(abs(crossing.position - TRUE_CROSSING), rel=1e-3)
+    bracket = np.array([0.6, 0.65])
+    alone, = lift_equilibria(lift_profile(held_run(times, bracket, np.tile(known_profile(bracket), (len(times), 1)))))
+    assert math.isnan(alone.interpolation_error)
