@@ -412,6 +412,9 @@ def _parse_analysis(raw: Any, file: str, locate, parameters: tuple[str, ...]) ->
     """[analysis], checked against docs/data-format.md and returned as written."""
     t = Table(raw, "analysis", file, locate)
     out = dict(t.data)
+    def window(v):
+        return None if is_number(v) and 0 < v <= 1 else "must be a number in (0, 1]"
+
     checks = {
         "sections": list_of(lambda v: non_negative(v), "numbers >= 0"),
         "times": list_of(lambda v: non_negative(v), "numbers >= 0 [s]"),
@@ -422,8 +425,8 @@ def _parse_analysis(raw: Any, file: str, locate, parameters: tuple[str, ...]) ->
         "reference": list_of(text, "strings (reference data set names)"),
         "figures": list_of(choice(*FIGURES), f"figure names: {', '.join(FIGURES)}"),
         "parameter": text,
-        "equilibrium_window": lambda v: None if is_number(v) and 0 < v <= 1 else "must be a number in (0, 1]",
-        "lift_window": lambda v: None if is_number(v) and 0 < v <= 1 else "must be a number in (0, 1]",
+        "equilibrium_window": window,
+        "lift_window": window,
     }
     for key, check in checks.items():
         if t.has(key):

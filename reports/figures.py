@@ -383,9 +383,8 @@ def _reference_stable_positions(results, conditions) -> list[tuple[str, float]]:
     return lines
 
 
-def _lift_label(ds, profile) -> str:
-    """The c_L definition of the profile's bodies (analysis.dimensionless.lift_coefficient)."""
-    scale = "R" if dimensionless.domain_kind(ds) == "pipe" else "w"
+def _lift_label(ds, profile, scale: str) -> str:
+    """The c_L definition of the profile's bodies (analysis.dimensionless.lift_coefficient); scale R or w."""
     held = ds["body_shape"].isel(run=profile["run"].reset_coords(drop=True), body=profile["body"].reset_coords(drop=True))
     if bool((held == "cylinder").all()):
         return rf"$c_L = F_L {scale}^2 / (\rho V^2 a^3 l)$"
@@ -411,7 +410,7 @@ def lift_profile(results):
     keys = lift_case_keys(profile)
     colours = dict(zip(cases, GROUP_COLOURS))
     several = len({case[1:] for case in cases}) > 1
-    scale = "R" if dimensionless.domain_kind(ds) == "pipe" else "w"
+    scale = dimensionless.lateral_label(ds)[-1]
     for case in cases:
         rows = profile.isel(held=[i for i, key in enumerate(keys) if key == case])
         x, lift = rows["position"].values, rows["lift"].values
@@ -438,7 +437,7 @@ def lift_profile(results):
         axis.axvline(level, color=_style_of(styles, label)["color"], ls="--", lw=0.9, label=label)
     axis.set_xlim(0, 1)
     axis.set_xlabel(_lateral_axis_label(ds) + " (held)")
-    axis.set_ylabel(_lift_label(ds, profile) + "\n(> 0: away from the " +
+    axis.set_ylabel(_lift_label(ds, profile, scale) + "\n(> 0: away from the " +
                     ("axis)" if dimensionless.domain_kind(ds) == "pipe" else "centreline)"))
     _legend_below(figure, [axis], columns=2)
     return figure

@@ -52,9 +52,9 @@ class Integrator:
         m, g, p = self.m, self.cells.grid, self.params
         self._boundary_conditions()
         self._launch(sph.xsph_correction, [g, m.x, m.replica, m.v, m.rho, m.mass, m.kind, p, m.transport_velocity])
-        self._launch(sph.fluid_rates, [g, m.x, m.replica, m.v, m.transport_velocity, m.rho, m.pressure_over_rho2,
-                                         m.mass, m.kind, m.marker_id, m.surface_normal, m.surface_depth,
-                                         m.boundary_omega, self.walls, self.body_geometry, p, m.drho_dt, m.dv_dt])
+        self._launch(sph.fluid_rates, [g, m.x, m.replica, m.v, m.transport_velocity, m.rho, m.pressure_over_rho2, m.mass,
+                                       m.kind, m.marker_id, m.surface_normal, m.surface_depth, m.boundary_omega,
+                                       self.walls, self.body_geometry, p, m.drho_dt, m.dv_dt])
 
     def reinitialise_density(self) -> None:
         """Density of the fluid from the Shepard-normalised summation (Eq. 9)."""

@@ -164,12 +164,6 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp
     pressure_over_rho2[i] = pressure_over_density_squared(p_w, rho_w)
 
 
-@wp.func
-def xsph_pair(xij: wp.vec3, vi: wp.vec3, rhoi: float, vj: wp.vec3, rhoj: float, mj: float, p: SPHParams) -> wp.vec3:
-    """Term of marker j in the XSPH sum of marker i (Eq. 11 without zeta): m_j / rho_ij (v_j - v_i) W_ij."""
-    return (vj - vi) * (mj * kernel_value(wp.sqrt(wp.dot(xij, xij)), p) / (0.5 * (rhoi + rhoj)))
-
-
 @wp.kernel
 def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
                     v: wp.array(dtype=wp.vec3),
@@ -193,9 +187,10 @@ def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arra
         seg = stencil_segment(grid, cp, rep, s)
         for j in range(seg[0], seg[1]):
             xij = separation(grid, xi, x[j])
-            if wp.dot(xij, xij) >= params.support * params.support:
+            r2 = wp.dot(xij, xij)
+            if r2 >= params.support * params.support:
                 continue
-            dv += xsph_pair(xij, vi, rhoi, v[j], rho[j], mass[j], params)
+            dv += (v[j] - vi) * (mass[j] * kernel_value(wp.sqrt(r2), params) / (0.5 * (rhoi + rho[j])))
     transport_velocity[i] = vi + params.xsph * dv
 
 
@@ -263,33 +258,6 @@ def pair_acceleration(xij: wp.vec3, r2: float, grad: wp.vec3, rho_i: float, p_ov
     return vij * viscous - grad * (mass_j * (p_over_rho2_i + p_over_rho2_j))
 
 
-@wp.func
-def fluid_pair_rates(j: int, xij: wp.vec3, r2: float, grid: CellGrid, v: wp.array(dtype=wp.vec3),
-                     transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
-                     pressure_over_rho2: wp.array(dtype=float), mass: wp.array(dtype=float),
-                     kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
-                     surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
-                     boundary_omega: wp.array(dtype=wp.vec3), xi: wp.vec3, vi: wp.vec3, ti: wp.vec3, rhoi: float,
-                     pi_over_rho2: float, walls: WallGeometry, bodies: BodyGeometry, params: SPHParams):
-    """Terms of neighbour j (at x_ij, r^2 = |x_ij|^2 < (2h)^2) in drho/dt / rho_i (Eq. 4) and dv/dt
-    (Eqs. 5-6) of fluid marker i (position xi, velocity vi, XSPH velocity ti, density rhoi, p / rho^2
-    pi_over_rho2), with the no-slip extrapolation for boundary neighbours."""
-    grad = kernel_gradient(xij, wp.sqrt(r2), params)
-    rhoj = rho[j]
-    mj = mass[j]
-    vij = vi - v[j]
-    if kind[j] == BODY:
-        body = bodies.bce_body[marker_id[j] - bodies.first_bce]
-        beta = no_slip_factor(distance_to_body(grid, bodies, body, xi), surface_depth[j], params)
-        vij = no_slip_difference(vij, xij, beta, boundary_omega[j])
-    elif kind[j] == WALL:
-        depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
-        vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
-    drho = mj / rhoj * wp.dot(ti - transport_velocity[j], grad)
-    acc = pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, pressure_over_rho2[j], mj, params)
-    return drho, acc
-
-
 @wp.kernel
 def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
                 v: wp.array(dtype=wp.vec3),
@@ -324,11 +292,19 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support or j == i:
                 continue
-            d, a = fluid_pair_rates(j, xij, r2, grid, v, transport_velocity, rho, pressure_over_rho2, mass, kind,
-                                    marker_id, surface_normal, surface_depth, boundary_omega, xi, vi, ti, rhoi,
-                                    pi_over_rho2, walls, bodies, params)
-            drho += d
-            acc += a
+            grad = kernel_gradient(xij, wp.sqrt(r2), params)
+            rhoj = rho[j]
+            mj = mass[j]
+            vij = vi - v[j]
+            if kind[j] == BODY:
+                body = bodies.bce_body[marker_id[j] - bodies.first_bce]
+                beta = no_slip_factor(distance_to_body(grid, bodies, body, xi), surface_depth[j], params)
+                vij = no_slip_difference(vij, xij, beta, boundary_omega[j])
+            elif kind[j] == WALL:
+                depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
+                vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
+            drho += mj / rhoj * wp.dot(ti - transport_velocity[j], grad)
+            acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, pressure_over_rho2[j], mj, params)
     drho_dt[i] = rhoi * drho
     dv_dt[i] = acc + params.body_force
 
