@@ -10,6 +10,7 @@ in the body frame and renormalised every stage.
 import warp as wp
 
 from .boundaries import BodyGeometry, distance_to_body
+from .arithmetic import pair_sqrt
 from .neighbours import CellGrid, cell_position, nearest_image, stencil_segment, wrap_position
 from .sph import BODY, FLUID, SPHParams, kernel_gradient, no_slip_difference, no_slip_factor, pair_acceleration
 
@@ -106,7 +107,7 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arr
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support:
                 continue
-            grad = kernel_gradient(xij, wp.sqrt(r2), params)
+            grad = kernel_gradient(xij, pair_sqrt(r2), params)
             rhoi = rho[i]
             beta = no_slip_factor(distance_to_body(grid, bodies, body, x[i]), dj, params)
             vij = no_slip_difference(v[i] - vj, xij, beta, wj)

@@ -24,6 +24,7 @@ import warp as wp
 # Forward-only kernels: no adjoints are compiled (half the compile time).
 wp.set_module_options({"enable_backward": False})
 
+from .arithmetic import pair_div, pair_sqrt
 from .boundaries import BodyGeometry, WallGeometry, distance_to_body, distance_to_wall
 from .neighbours import CellGrid, cell_position, stencil_segment, wrap_position
 
@@ -77,7 +78,7 @@ def kernel_value(r: float, p: SPHParams) -> float:
 def kernel_gradient(xab: wp.vec3, r: float, p: SPHParams) -> wp.vec3:
     """grad_a W_ab of Eq. 1 for separation x_ab = x_a - x_b at distance r > 0 [1/m^4].
 
-    One division per pair (by r); h enters through 1/h.
+    One division per pair (by r, approximate on a GPU: kernels.arithmetic); h enters through 1/h.
     """
     q = r * p.inv_h
     if q >= 2.0:
@@ -87,7 +88,7 @@ def kernel_gradient(xab: wp.vec3, r: float, p: SPHParams) -> wp.vec3:
     if q < 1.0:
         t1 = 1.0 - q
         dw = dw + 12.0 * t1 * t1
-    return xab * (p.kernel_norm * p.inv_h * dw / r)
+    return xab * pair_div(p.kernel_norm * p.inv_h * dw, r)
 
 
 @wp.func
@@ -150,7 +151,7 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support:
                 continue
-            w = kernel_value(wp.sqrt(r2), params)
+            w = kernel_value(pair_sqrt(r2), params)
             sum_w += w
             sum_pw += pressure[j] * w
             sum_rxw += xij * (rho[j] * w)
@@ -190,7 +191,7 @@ def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arra
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support:
                 continue
-            dv += (v[j] - vi) * (mass[j] * kernel_value(wp.sqrt(r2), params) / (0.5 * (rhoi + rho[j])))
+            dv += (v[j] - vi) * pair_div(mass[j] * kernel_value(pair_sqrt(r2), params), 0.5 * (rhoi + rho[j]))
     transport_velocity[i] = vi + params.xsph * dv
 
 
@@ -219,9 +220,9 @@ def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arra
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support:
                 continue
-            mw = mass[j] * kernel_value(wp.sqrt(r2), params)
+            mw = mass[j] * kernel_value(pair_sqrt(r2), params)
             num += mw
-            den += mw / rho[j]
+            den += pair_div(mw, rho[j])
     rho_out[i] = num / den
 
 
@@ -254,7 +255,7 @@ def pair_acceleration(xij: wp.vec3, r2: float, grad: wp.vec3, rho_i: float, p_ov
     is exactly the opposite of what its markers exert on the fluid.
     """
     rho_bar = 0.5 * (rho_i + rho_j)
-    viscous = mass_j * 2.0 * p.viscosity * wp.dot(xij, grad) / (rho_bar * rho_bar * (r2 + p.eps_h2))
+    viscous = pair_div(mass_j * 2.0 * p.viscosity * wp.dot(xij, grad), rho_bar * rho_bar * (r2 + p.eps_h2))
     return vij * viscous - grad * (mass_j * (p_over_rho2_i + p_over_rho2_j))
 
 
@@ -292,7 +293,7 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support or j == i:
                 continue
-            grad = kernel_gradient(xij, wp.sqrt(r2), params)
+            grad = kernel_gradient(xij, pair_sqrt(r2), params)
             rhoj = rho[j]
             mj = mass[j]
             vij = vi - v[j]
@@ -303,7 +304,7 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
             elif kind[j] == WALL:
                 depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
                 vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
-            drho += mj / rhoj * wp.dot(ti - transport_velocity[j], grad)
+            drho += pair_div(mj, rhoj) * wp.dot(ti - transport_velocity[j], grad)
             acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, pressure_over_rho2[j], mj, params)
     drho_dt[i] = rhoi * drho
     dv_dt[i] = acc + params.body_force
