@@ -133,6 +133,8 @@ def stencil_segment(grid: CellGrid, s: wp.vec3, replica: int, k: int):
     dz = row // width - grid.reach
     empty = wp.vec2i(0, 0)
     image = wp.vec3(0.0)
+    if piece == 1 and (grid.periodic[0] == 0 or (c[0] >= grid.reach and c[0] + grid.reach < grid.dims[0])):
+        return empty, image  # the row cannot wrap across x: half the calls end here
     gy = _gap(dy, s[1], c[1], 1.0 / grid.inv_cell[1])
     gz = _gap(dz, s[2], c[2], 1.0 / grid.inv_cell[2])
     room = grid.search_radius * grid.search_radius - gy * gy - gz * gz
