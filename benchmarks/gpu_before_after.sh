@@ -1,23 +1,30 @@
 #!/usr/bin/env bash
-# One optimisation's before/after on the GPU in one call: the throughput cases (second argument,
-# default pipe:1e6,segre_silberberg) of a baseline tree (first argument, a tar of it) and of this
-# tree (or of a second tar, third argument), on the same card, and the first rate evaluation of the
-# Segre-Silberberg channel compared between the two (benchmarks/first_rates.py). Results under $OUT.
+# Optimisations' before/after on the GPU in one call: the throughput cases (first argument, default
+# pipe:1e6,segre_silberberg) of each tree named after it, in order (a tar of the tree, or . for this
+# one; default: .devwarp/baseline.tar then .), on the same card, and the first rate evaluation of
+# the Segre-Silberberg channel (benchmarks/first_rates.py) of every tree compared with the first
+# tree's. Results under $OUT: table.txt, rates.txt and throughput_K.json for tree K (0 = the first).
 #   git archive HEAD -o .devwarp/baseline.tar   # before the change, here
-#   bash benchmarks/gpu_before_after.sh .devwarp/baseline.tar pipe:1e6,segre_silberberg
-#   bash benchmarks/gpu_before_after.sh .devwarp/before.tar pipe:1e6 .devwarp/after.tar   # two past commits
+#   bash benchmarks/gpu_before_after.sh pipe:1e6,segre_silberberg .devwarp/baseline.tar .
+#   bash benchmarks/gpu_before_after.sh pipe:1e6 .devwarp/a.tar .devwarp/b.tar .   # two steps of a change
 set -o pipefail
 export PYTHONUNBUFFERED=1
 out=${OUT:-out}; mkdir -p "$out"
-cases=${2:-pipe:1e6,segre_silberberg}
-here=$PWD; base=$(mktemp -d); tar -xf "$1" -C "$base"
-after=$here
-if [ -n "${3:-}" ]; then after=$(mktemp -d); tar -xf "$3" -C "$after"; fi
+cases=${1:-pipe:1e6,segre_silberberg}; shift
+[ $# -gt 0 ] || set -- .devwarp/baseline.tar .
+here=$PWD; rates=$(mktemp -d)
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$out/gpu.txt"
-for tree in "$base" "$after"; do
-  name=$([ "$tree" = "$after" ] && echo after || echo before)
+k=0
+for source in "$@"; do
+  tree=$here
+  if [ "$source" != . ]; then tree=$(mktemp -d); tar -xf "$source" -C "$tree"; fi
+  echo "tree $k: $source" | tee -a "$out/table.txt"
   (cd "$tree" && PYTHONPATH=/tmp/site:$tree python benchmarks/throughput.py --device cuda:0 --cases "$cases" \
-     --out "$out/throughput_$name.json") 2>&1 | grep -v "CUDA warning" | sed "s/^/$name: /" | tee -a "$out/table.txt"
-  PYTHONPATH=/tmp/site:$tree python "$here/benchmarks/first_rates.py" --device cuda:0 --out "$out/rates_$name.npz"
+     --out "$out/throughput_$k.json") 2>&1 | grep -v "CUDA warning" | sed "s/^/$k: /" | tee -a "$out/table.txt"
+  PYTHONPATH=/tmp/site:$tree python "$here/benchmarks/first_rates.py" --device cuda:0 --out "$rates/$k.npz"
+  if [ "$k" -gt 0 ]; then
+    echo "rates of tree $k against tree 0:" | tee -a "$out/rates.txt"
+    python "$here/benchmarks/first_rates.py" --compare "$rates/0.npz" "$rates/$k.npz" | tee -a "$out/rates.txt"
+  fi
+  k=$((k + 1))
 done
-python "$here/benchmarks/first_rates.py" --compare "$out/rates_before.npz" "$out/rates_after.npz" | tee "$out/rates.txt"
