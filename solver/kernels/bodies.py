@@ -9,8 +9,8 @@ in the body frame and renormalised every stage.
 
 import warp as wp
 
-from .boundaries import BodyGeometry, distance_to_body
 from .arithmetic import pair_sqrt
+from .boundaries import BodyGeometry, distance_to_body
 from .neighbours import CellGrid, cell_position, nearest_image, stencil_segment, wrap_position
 from .sph import BODY, FLUID, SPHParams, kernel_gradient, no_slip_difference, no_slip_factor, pair_acceleration
 
