@@ -5,6 +5,12 @@ optimisation leaves the rates as they were (bitwise or to round-off).
 
     python benchmarks/first_rates.py --device cuda:0 --out after.npz
     python benchmarks/first_rates.py --compare before.npz after.npz
+
+What float32 round-off alone does to these rates: ``--perturb-ulp`` moves each fluid marker's
+coordinates by one unit in the last place, up or down at random, before the evaluation. Its
+difference from the unperturbed rates is the scale against which an optimisation's difference
+is "to round-off": the pair sums cancel (a near-equilibrium marker's rate is far smaller than its
+pair terms), so one ulp of the input moves them by much more than one ulp of their maximum.
 """
 
 from __future__ import annotations
@@ -16,12 +22,23 @@ from pathlib import Path
 import numpy as np
 
 
-def first_rates(device: str, steps: int, case: str = "segre_silberberg") -> dict[str, np.ndarray]:
-    """drho/dt and dv/dt (and the bodies' force and torque, if any) of ``case`` after ``steps`` steps."""
+def moved_by_one_ulp(x: np.ndarray, selected: np.ndarray, seed: int = 0) -> np.ndarray:
+    """float32 positions x (n, 3) with each coordinate of the ``selected`` rows moved by one ulp,
+    up or down at random; the other rows as they were."""
+    towards = np.full_like(x, np.inf)  # float32, so that the step is a float32 ulp
+    towards[np.random.default_rng(seed).random(x.shape) < 0.5] = -np.inf
+    return np.where(selected[:, None], np.nextafter(x, towards), x)
+
+
+def first_rates(device: str, steps: int, case: str = "segre_silberberg",
+                perturb_ulp: bool = False) -> dict[str, np.ndarray]:
+    """drho/dt and dv/dt (and the bodies' force and torque, if any) of ``case`` after ``steps`` steps;
+    perturb_ulp: the fluid markers' coordinates moved by one ulp each, at random, first."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import throughput
 
     from solver import BatchedSimulation
+    from solver.kernels.sph import FLUID
 
     sim = BatchedSimulation(throughput.configs_of(case), device=device)
     for _ in range(steps):
@@ -30,6 +47,8 @@ def first_rates(device: str, steps: int, case: str = "segre_silberberg") -> dict
     integ.sort()
     if sim.bodies:
         sim.bodies.place_markers(m, sim.cells.grid)
+    if perturb_ulp:
+        m.x.assign(moved_by_one_ulp(m.x.numpy(), m.kind.numpy() == FLUID))
     integ.evaluate_rates()
     order = np.argsort(m.marker_id.numpy())
     rates = {"drho_dt": m.drho_dt.numpy()[order], "dv_dt": m.dv_dt.numpy()[order]}
@@ -62,12 +81,14 @@ def main(argv=None) -> int:
     parser.add_argument("--device", default="cuda:0")
     parser.add_argument("--steps", type=int, default=5)
     parser.add_argument("--out", default=None)
+    parser.add_argument("--perturb-ulp", action="store_true",
+                        help="move each fluid coordinate by one ulp first (the round-off scale)")
     parser.add_argument("--compare", nargs=2, metavar=("BEFORE", "AFTER"), default=None)
     args = parser.parse_args(argv)
     if args.compare:
         print(compare(*args.compare))
         return 0
-    np.savez(args.out, **first_rates(args.device, args.steps))
+    np.savez(args.out, **first_rates(args.device, args.steps, perturb_ulp=args.perturb_ulp))
     return 0
 
 

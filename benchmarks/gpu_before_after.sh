@@ -3,7 +3,8 @@
 # pipe:1e6,segre_silberberg) of each tree named after it, in order (a tar of the tree, or . for this
 # one; default: .devwarp/baseline.tar then .), on the same card, and the first rate evaluation of
 # the Segre-Silberberg channel (benchmarks/first_rates.py) of every tree compared with the first
-# tree's. Results under $OUT: table.txt, rates.txt and throughput_K.json for tree K (0 = the first).
+# tree's, and with the first tree's rates after a one-ulp move of the fluid (the round-off scale).
+# Results under $OUT: table.txt, rates.txt and throughput_K.json for tree K (0 = the first).
 #   git archive HEAD -o .devwarp/baseline.tar   # before the change, here
 #   bash benchmarks/gpu_before_after.sh pipe:1e6,segre_silberberg .devwarp/baseline.tar .
 #   bash benchmarks/gpu_before_after.sh pipe:1e6 .devwarp/a.tar .devwarp/b.tar .   # two steps of a change
@@ -22,7 +23,11 @@ for source in "$@"; do
   (cd "$tree" && PYTHONPATH=/tmp/site:$tree python benchmarks/throughput.py --device cuda:0 --cases "$cases" \
      --out "$out/throughput_$k.json") 2>&1 | grep -v "CUDA warning" | sed "s/^/$k: /" | tee -a "$out/table.txt"
   PYTHONPATH=/tmp/site:$tree python "$here/benchmarks/first_rates.py" --device cuda:0 --out "$rates/$k.npz"
-  if [ "$k" -gt 0 ]; then
+  if [ "$k" -eq 0 ]; then
+    PYTHONPATH=/tmp/site:$tree python "$here/benchmarks/first_rates.py" --device cuda:0 --perturb-ulp --out "$rates/ulp.npz"
+    echo "rates of tree 0 with its fluid positions moved by one ulp (the round-off scale):" | tee -a "$out/rates.txt"
+    python "$here/benchmarks/first_rates.py" --compare "$rates/0.npz" "$rates/ulp.npz" | tee -a "$out/rates.txt"
+  else
     echo "rates of tree $k against tree 0:" | tee -a "$out/rates.txt"
     python "$here/benchmarks/first_rates.py" --compare "$rates/0.npz" "$rates/$k.npz" | tee -a "$out/rates.txt"
   fi
