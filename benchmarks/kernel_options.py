@@ -2,9 +2,10 @@
 
 Each variant runs in a fresh process (options are compiled in): the options are set on the
 solver's kernel modules before the first launch, then the step of one case of
-benchmarks/throughput.py is timed, and the first rate evaluation of the initial state
-(benchmarks/first_rates.py) is kept so that the variant's rates can be compared with the default's. Prints
-a table and writes JSON.
+benchmarks/throughput.py is timed, and a rate evaluation after a few steps (benchmarks/first_rates.py)
+is kept so that the variant's rates can be compared with the default's. The comparison is judged
+against round-off: the default's rates after a one-ulp move of the fluid's positions. Prints a
+table and writes JSON.
 
     python benchmarks/kernel_options.py --device cuda:0 --case pipe:1e6 --out options.json
     python benchmarks/kernel_options.py --device cpu --case pipe:2e4 --steps 3 --variants default,block_dim=64
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 #: The solver's modules of Warp kernels.
-KERNEL_MODULES = ("solver.kernels.sph", "solver.kernels.neighbours", "solver.kernels.bodies",
+KERNEL_MODULES = ("solver.kernels.arithmetic", "solver.kernels.sph", "solver.kernels.neighbours", "solver.kernels.bodies",
                   "solver.kernels.lubrication", "solver.kernels.boundaries")
 
 #: Variant name -> module options (Warp's set_module_options).
@@ -37,8 +38,18 @@ VARIANTS = {
 }
 
 
+#: Steps before the rates are compared (a lattice at rest would compare round-off with round-off).
+RATE_STEPS = 5
+
+
+def round_off_file(rates_file: str) -> str:
+    """Where the default variant keeps its rates after the one-ulp move."""
+    return rates_file.replace(".npz", "_ulp.npz")
+
+
 def measure(variant: str, case: str, steps: int, device: str, rates_file: str) -> dict:
-    """Times ``case`` under ``variant``'s options; saves the first evaluation's rates to ``rates_file``."""
+    """Times ``case`` under ``variant``'s options; saves its rates to ``rates_file`` (the default
+    variant also its rates after the one-ulp move, to ``round_off_file``)."""
     import importlib
 
     import warp as wp
@@ -49,17 +60,24 @@ def measure(variant: str, case: str, steps: int, device: str, rates_file: str) -
 
     for name in KERNEL_MODULES:
         wp.set_module_options(VARIANTS[variant], module=importlib.import_module(name))
-    np.savez(rates_file, **first_rates.first_rates(device, 0, case))
+    np.savez(rates_file, **first_rates.first_rates(device, RATE_STEPS, case))
+    if variant == "default":
+        np.savez(round_off_file(rates_file), **first_rates.first_rates(device, RATE_STEPS, case, perturb_ulp=True))
     result = throughput.run_case(case, steps, device)
     result["variant"] = variant
     return result
 
 
-def compare(reference: str, other: str) -> float:
-    """max |rate - default rate| / max |default rate| over the arrays of first_rates."""
+def compare(reference: str, other: str) -> tuple[float, float]:
+    """(max over the arrays of first_rates of max |rate - default| / max |default|, and max over
+    the arrays of that divided by the same measure of the default's one-ulp move): the second is
+    at most about 1 for a variant that differs by round-off only."""
     import first_rates
 
-    return max(relative for _, relative in first_rates.relative_differences(reference, other).values())
+    differences = first_rates.relative_differences(reference, other)
+    round_off = first_rates.relative_differences(reference, round_off_file(reference))
+    largest = max(relative for _, relative in differences.values())
+    return largest, max(differences[a][1] / round_off[a][1] for a in differences)
 
 
 def main(argv=None) -> int:
@@ -89,11 +107,12 @@ def main(argv=None) -> int:
                 print(f"{variant}: failed\n{out.stderr[-2000:]}", file=sys.stderr)
                 continue
             r = json.loads(out.stdout.strip().splitlines()[-1])
-            r["rates_vs_default"] = compare(str(Path(tmp) / "0.npz"), rates)
+            r["rates_vs_default"], r["rates_vs_round_off"] = compare(str(Path(tmp) / "0.npz"), rates)
             r["speed_vs_default"] = results[0]["ms_per_step"] / r["ms_per_step"] if results else 1.0
             results.append(r)
             print(f"{variant:<26} {r['ms_per_step']:8.3f} ms/step  {r['marker_evaluations_per_s']:.3e} marker-evals/s  "
-                  f"x{r['speed_vs_default']:.3f}  rates differ by {r['rates_vs_default']:.2e} of their max  "
+                  f"x{r['speed_vs_default']:.3f}  rates differ by {r['rates_vs_default']:.2e} of their max, "
+                  f"{r['rates_vs_round_off']:.2f} x a one-ulp move  "
                   f"{r['device_name']}", flush=True)
     if args.out:
         Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
