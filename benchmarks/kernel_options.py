@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 #: The solver's modules of Warp kernels.
-KERNEL_MODULES = ("solver.kernels.arithmetic", "solver.kernels.sph", "solver.kernels.neighbours", "solver.kernels.bodies",
-                  "solver.kernels.lubrication", "solver.kernels.boundaries")
+KERNEL_MODULES = ("solver.kernels.arithmetic", "solver.kernels.sph", "solver.kernels.neighbours",
+                  "solver.kernels.bodies", "solver.kernels.lubrication", "solver.kernels.boundaries")
 
 #: Variant name -> module options (Warp's set_module_options).
 VARIANTS = {
