@@ -114,7 +114,7 @@ def phases(sim, repeats: int = 20) -> dict:
         "sort (per step)": _timed(dev, repeats, integ.sort),
         "boundary extrapolation (per stage)": _timed(dev, repeats, integ._boundary_conditions),
         "rates: boundary + XSPH + continuity/momentum (per stage)": _timed(dev, repeats, integ.evaluate_rates),
-        "advance (per stage)": _timed(dev, repeats, lambda: integ._advance(0.0)),
+        "advance (per stage)": _timed(dev, repeats, lambda: integ.advance_stage(0.0, last_stage=False)),
         "density re-initialisation (per step, amortised)":
             _timed(dev, repeats, integ.reinitialise_density) / sim.config.time.density_reinit_interval,
         "health check (per step, amortised)": _timed(dev, repeats, sim.check_health) / sim.config.time.control_interval,
