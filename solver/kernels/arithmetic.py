@@ -8,7 +8,9 @@ divisors of normal magnitude). Their error is of float32 round-off, unlike Warp'
 ``fast_math``, which also replaces pow and flushes denormals. Only the per-pair operations use
 them; per-marker ones (the equation of state, Shepard's quotient) stay exact. On a CPU both are
 the exact operations, so the CPU tests see the same kernels with exact arithmetic; the GPU's
-difference is measured by benchmarks/first_rates.py.
+difference is measured by benchmarks/first_rates.py (on an H100: smaller than what a one-ulp move
+of the positions does, and 1.13x per step with the segment change of the same session,
+reports/benchmarks/h100_pair_arithmetic_before_after.json).
 """
 
 import warp as wp
