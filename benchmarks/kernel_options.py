@@ -22,10 +22,6 @@ from pathlib import Path
 
 import numpy as np
 
-#: The solver's modules of Warp kernels.
-KERNEL_MODULES = ("solver.kernels.arithmetic", "solver.kernels.sph", "solver.kernels.neighbours",
-                  "solver.kernels.bodies", "solver.kernels.lubrication", "solver.kernels.boundaries")
-
 #: Variant name -> module options (Warp's set_module_options).
 VARIANTS = {
     "default": {},
@@ -53,6 +49,8 @@ def measure(variant: str, case: str, steps: int, device: str, rates_file: str) -
     import importlib
 
     import warp as wp
+
+    from solver.kernels import KERNEL_MODULES
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import first_rates

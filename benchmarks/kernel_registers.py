@@ -22,9 +22,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-#: The solver's modules that define kernels.
-KERNEL_MODULES = ("solver.kernels.sph", "solver.kernels.neighbours", "solver.kernels.bodies",
-                  "solver.kernels.lubrication")
 
 #: Hopper (sm_90) per-SM limits.
 REGISTERS_PER_SM = 65536
@@ -65,6 +62,8 @@ def occupancy(registers: int, block_dim: int) -> float:
 def kernel_registers(ptxas: str, arch: int = 90) -> dict[str, dict[str, int]]:
     """Compiles the solver's kernel modules for ``arch`` and returns ptxas's report per kernel."""
     import warp as wp
+
+    from solver.kernels import KERNEL_MODULES
 
     wp.init()
     kernels = {}

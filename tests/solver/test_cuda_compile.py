@@ -8,9 +8,7 @@ import re
 import pytest
 import warp as wp
 
-#: The solver's modules that define kernels (arithmetic and boundaries hold functions only).
-KERNEL_MODULES = ("solver.kernels.sph", "solver.kernels.neighbours", "solver.kernels.bodies",
-                  "solver.kernels.lubrication")
+from solver.kernels import KERNEL_MODULES
 
 
 def _entries(ptx: str) -> dict[str, str]:
