@@ -11,7 +11,7 @@ import warp as wp
 
 from .arithmetic import pair_sqrt
 from .boundaries import BodyGeometry, distance_to_body
-from .neighbours import CellGrid, cell_position, nearest_image, stencil_segment, wrap_position
+from .neighbours import CellGrid, cell_position, nearest_image, stencil_segment
 from .sph import BODY, FLUID, SPHParams, kernel_gradient, no_slip_difference, no_slip_factor, pair_acceleration
 
 wp.set_module_options({"enable_backward": False})

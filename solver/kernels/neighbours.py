@@ -177,7 +177,8 @@ def stencil_segment(grid: CellGrid, s: wp.vec3, replica: int, k: int):
 
 @wp.func
 def _min_image(d: float, length: float, periodic: int) -> float:
-    """Nearest periodic image of a separation d with |d| < length (positions lie in the box)."""
+    """Nearest periodic image of a separation d with |d| < 1.5 length (positions lie in the box,
+    or beyond it by at most the cells' margin between two binnings)."""
     if periodic == 1:
         if d > 0.5 * length:
             return d - length

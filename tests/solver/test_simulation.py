@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from solver import ChannelDomain, FluidConfig, Simulation, SimulationDiverged, TimeConfig
+from solver import FluidConfig, Simulation, SimulationDiverged, TimeConfig
 from solver.validation import transient_poiseuille_config
 
 
