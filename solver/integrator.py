@@ -44,9 +44,8 @@ class Integrator:
     def _boundary_conditions(self) -> None:
         m, g, p = self.m, self.cells.grid, self.params
         self._launch(sph.equation_of_state, [m.kind, m.rho, p, m.pressure, m.pressure_over_rho2])
-        m.near_boundary.zero_()
-        self._launch(sph.extrapolate_boundary, [g, m.x, m.replica, m.rho, m.kind, m.boundary_accel, p, m.pressure, m.rho,
-                                                m.pressure_over_rho2, m.near_boundary])
+        self._launch(sph.extrapolate_boundary,
+                     [g, m.x, m.replica, m.rho, m.kind, m.boundary_accel, p, m.pressure, m.rho, m.pressure_over_rho2])
 
     def evaluate_rates(self) -> None:
         """drho/dt, dv/dt and the XSPH transport velocity of the current state."""
@@ -54,11 +53,8 @@ class Integrator:
         self._boundary_conditions()
         self._launch(sph.xsph_correction, [g, m.x, m.replica, m.v, m.rho, m.mass, m.kind, p, m.transport_velocity])
         self._launch(sph.fluid_rates, [g, m.x, m.replica, m.v, m.transport_velocity, m.rho, m.pressure_over_rho2, m.mass,
-                                       m.kind, p, m.drho_dt, m.dv_dt])
-        self._launch(sph.boundary_pair_rates, [g, m.x, m.replica, m.v, m.transport_velocity, m.rho, m.pressure_over_rho2,
-                                               m.mass, m.kind, m.marker_id, m.surface_normal, m.surface_depth,
-                                               m.boundary_omega, m.near_boundary, self.walls, self.body_geometry, p,
-                                               m.drho_dt, m.dv_dt])
+                                       m.kind, m.marker_id, m.surface_normal, m.surface_depth, m.boundary_omega,
+                                       self.walls, self.body_geometry, p, m.drho_dt, m.dv_dt])
 
     def reinitialise_density(self) -> None:
         """Density of the fluid from the Shepard-normalised summation (Eq. 9)."""

@@ -28,8 +28,7 @@ class DeviceMarkers:
     and for boundary markers surface_normal (into the fluid) and surface_depth (behind the
     surface) [m]: the persistent state, kept sorted by cell. pressure [Pa] and p / rho^2 [Pa m^6/kg^2], boundary_accel
     [m/s^2] and a BCE marker's boundary_omega (its body's angular velocity) [rad/s] are set for every force evaluation; x0, v0, rho0 hold the state at the
-    start of the step; transport_velocity (XSPH, Eq. 10), drho_dt, dv_dt are the stage's rates;
-    near_boundary flags the fluid markers with a boundary marker within the support (per stage).
+    start of the step; transport_velocity (XSPH, Eq. 10), drho_dt, dv_dt are the stage's rates.
     scratch: one spare array per element type (vec3, float, int32) for reordering and for kernels
     that must not write their input in place (one each rather than one per field: 40 bytes a marker
     less, at the cost of a copy per field and sort).
@@ -54,7 +53,6 @@ class DeviceMarkers:
     transport_velocity: wp.array
     drho_dt: wp.array
     dv_dt: wp.array
-    near_boundary: wp.array
     scratch: dict
 
     @classmethod
@@ -93,7 +91,6 @@ class DeviceMarkers:
             transport_velocity=zeros(wp.vec3),
             drho_dt=zeros(float),
             dv_dt=zeros(wp.vec3),
-            near_boundary=zeros(wp.int32),
             scratch=scratch,
         )
 

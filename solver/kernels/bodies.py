@@ -10,9 +10,9 @@ in the body frame and renormalised every stage.
 import warp as wp
 
 from .arithmetic import pair_sqrt
-from .boundaries import BodyGeometry
+from .boundaries import BodyGeometry, distance_to_body
 from .neighbours import CellGrid, cell_position, nearest_image, stencil_segment
-from .sph import BODY, FLUID, SPHParams, body_no_slip_difference, kernel_gradient, pair_acceleration
+from .sph import BODY, FLUID, SPHParams, kernel_gradient, no_slip_difference, no_slip_factor, pair_acceleration
 
 wp.set_module_options({"enable_backward": False})
 
@@ -79,9 +79,8 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arr
     neighbours) and the moment of those pair forces about the marker, each taken at the midpoint
     of its pair, where the pair's stress acts (about the interface between marker and fluid).
 
-    Each pair is evaluated with the same functions and arguments as in sph.boundary_pair_rates, so
-    the pair forces on fluid and body are equal and opposite to the bit (the fluid's sums, over fluid
-    then boundary neighbours, then hold momentum to float32 round-off).
+    Each pair is evaluated with the same function and arguments as in fluid_rates, so momentum is
+    exchanged exactly.
     """
     j = wp.tid()
     if kind[j] != BODY:
@@ -110,7 +109,8 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arr
                 continue
             grad = kernel_gradient(xij, pair_sqrt(r2), params)
             rhoi = rho[i]
-            vij = body_no_slip_difference(grid, bodies, body, x[i], xij, v[i] - vj, dj, wj, params)
+            beta = no_slip_factor(distance_to_body(grid, bodies, body, x[i]), dj, params)
+            vij = no_slip_difference(v[i] - vj, xij, beta, wj)
             acc = pair_acceleration(xij, r2, grad, rhoi, pressure_over_rho2[i], vij, rhoj, pj_over_rho2, mj, params)
             pair = acc * (-mass[i])
             force += pair

@@ -126,13 +126,12 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp
                          rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                          boundary_accel: wp.array(dtype=wp.vec3), params: SPHParams,
                          pressure: wp.array(dtype=float), density: wp.array(dtype=float),
-                         pressure_over_rho2: wp.array(dtype=float), near_boundary: wp.array(dtype=wp.int32)):
+                         pressure_over_rho2: wp.array(dtype=float)):
     """Pressure, density and p / rho^2 of each boundary marker from its fluid neighbours.
 
     p_w = (sum_f p_f W + (f - a_w) . sum_f rho_f x_wf W) / sum_f W (Adami et al. 2012, Eq. 27) and
     rho_w from Eq. 7 inverted. A boundary marker with no fluid within its support takes the
-    background pressure and rho0. Every fluid marker within the support of a boundary marker is
-    flagged in ``near_boundary`` (zeroed by the caller), the markers boundary_pair_rates visits.
+    background pressure and rho0.
     """
     i = wp.tid()
     if kind[i] == FLUID:
@@ -156,7 +155,6 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp
             sum_w += w
             sum_pw += pressure[j] * w
             sum_rxw += xij * (rho[j] * w)
-            near_boundary[j] = 1
     p_w = params.background_pressure
     rho_w = params.rho0
     if sum_w > 0.0:
@@ -261,34 +259,20 @@ def pair_acceleration(xij: wp.vec3, r2: float, grad: wp.vec3, rho_i: float, p_ov
     return vij * viscous - grad * (mass_j * (p_over_rho2_i + p_over_rho2_j))
 
 
-@wp.func
-def body_no_slip_difference(grid: CellGrid, bodies: BodyGeometry, body: int, xi: wp.vec3, xij: wp.vec3, vij: wp.vec3,
-                            depth_j: float, omega_j: wp.vec3, p: SPHParams) -> wp.vec3:
-    """no_slip_difference for fluid marker i and a BCE marker j of ``body``, at depth_j behind its
-    surface, turning at omega_j; d_i is i's exact distance from the body's surface."""
-    beta = no_slip_factor(distance_to_body(grid, bodies, body, xi), depth_j, p)
-    return no_slip_difference(vij, xij, beta, omega_j)
-
-
-@wp.func
-def wall_no_slip_difference(walls: WallGeometry, xi: wp.vec3, xij: wp.vec3, vij: wp.vec3, normal_j: wp.vec3,
-                            depth_j: float, p: SPHParams) -> wp.vec3:
-    """beta (v_i - v_w) for fluid marker i and a wall marker j with surface normal normal_j at depth_j."""
-    return vij * no_slip_factor(distance_to_wall(walls, xi, xij, normal_j, depth_j), depth_j, p)
-
-
 @wp.kernel
 def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
                 v: wp.array(dtype=wp.vec3),
                 transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
                 pressure_over_rho2: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
-                params: SPHParams, drho_dt: wp.array(dtype=float), dv_dt: wp.array(dtype=wp.vec3)):
-    """Continuity (Eq. 4, with XSPH velocities) and momentum (Eqs. 5-6) of each fluid marker from
-    its fluid neighbours, plus the body force; boundary_pair_rates adds the boundary neighbours.
+                marker_id: wp.array(dtype=wp.int32), surface_normal: wp.array(dtype=wp.vec3),
+                surface_depth: wp.array(dtype=float), boundary_omega: wp.array(dtype=wp.vec3),
+                walls: WallGeometry, bodies: BodyGeometry, params: SPHParams, drho_dt: wp.array(dtype=float),
+                dv_dt: wp.array(dtype=wp.vec3)):
+    """Continuity (Eq. 4, with XSPH velocities) and momentum (Eqs. 5-6) for each fluid marker.
 
-    The no-slip extrapolation of the boundary pairs lives in a pass of its own so that this one,
-    the costliest of a step, holds fewer registers (64 rather than 79 on sm_90: 4 blocks of 256
-    threads an SM rather than 3) and spends nothing on a branch that most markers never take.
+    Boundary neighbours enter the pressure term with their extrapolated pressure, and the viscous
+    term with the no-slip extrapolation described in the module docstring (boundary_omega: the
+    angular velocity of a BCE marker's body; walls do not rotate).
     """
     i = wp.tid()
     if kind[i] != FLUID:
@@ -307,52 +291,7 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
         for j in range(seg[0], seg[1]):
             xij = xi - x[j] + image
             r2 = wp.dot(xij, xij)
-            if r2 >= params.support * params.support or j == i or kind[j] != FLUID:
-                continue
-            grad = kernel_gradient(xij, pair_sqrt(r2), params)
-            rhoj = rho[j]
-            mj = mass[j]
-            drho += pair_div(mj, rhoj) * wp.dot(ti - transport_velocity[j], grad)
-            acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vi - v[j], rhoj, pressure_over_rho2[j], mj, params)
-    drho_dt[i] = rhoi * drho
-    dv_dt[i] = acc + params.body_force
-
-
-@wp.kernel
-def boundary_pair_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
-                        v: wp.array(dtype=wp.vec3), transport_velocity: wp.array(dtype=wp.vec3),
-                        rho: wp.array(dtype=float), pressure_over_rho2: wp.array(dtype=float),
-                        mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
-                        marker_id: wp.array(dtype=wp.int32), surface_normal: wp.array(dtype=wp.vec3),
-                        surface_depth: wp.array(dtype=float), boundary_omega: wp.array(dtype=wp.vec3),
-                        near_boundary: wp.array(dtype=wp.int32), walls: WallGeometry, bodies: BodyGeometry,
-                        params: SPHParams, drho_dt: wp.array(dtype=float), dv_dt: wp.array(dtype=wp.vec3)):
-    """Adds to the rates of fluid_rates the terms of Eqs. 4-6 of each fluid marker's boundary
-    neighbours: their extrapolated pressure, and the no-slip extrapolation in the viscous term.
-
-    Only the fluid markers that extrapolate_boundary flagged in ``near_boundary`` have such
-    neighbours; the others return at once.
-    """
-    i = wp.tid()
-    if kind[i] != FLUID or near_boundary[i] == 0:
-        return
-    xi = x[i]
-    vi = v[i]
-    ti = transport_velocity[i]
-    rhoi = rho[i]
-    pi_over_rho2 = pressure_over_rho2[i]
-    drho = float(0.0)
-    acc = wp.vec3(0.0)
-    cp = cell_position(grid, xi)
-    rep = replica[i]
-    for s in range(grid.segments):
-        seg, image = stencil_segment(grid, cp, rep, s)
-        for j in range(seg[0], seg[1]):
-            if kind[j] == FLUID:
-                continue
-            xij = xi - x[j] + image
-            r2 = wp.dot(xij, xij)
-            if r2 >= params.support * params.support:
+            if r2 >= params.support * params.support or j == i:
                 continue
             grad = kernel_gradient(xij, pair_sqrt(r2), params)
             rhoj = rho[j]
@@ -360,14 +299,15 @@ def boundary_pair_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.
             vij = vi - v[j]
             if kind[j] == BODY:
                 body = bodies.bce_body[marker_id[j] - bodies.first_bce]
-                vij = body_no_slip_difference(grid, bodies, body, xi, xij, vij, surface_depth[j], boundary_omega[j],
-                                              params)
-            else:
-                vij = wall_no_slip_difference(walls, xi, xij, vij, surface_normal[j], surface_depth[j], params)
+                beta = no_slip_factor(distance_to_body(grid, bodies, body, xi), surface_depth[j], params)
+                vij = no_slip_difference(vij, xij, beta, boundary_omega[j])
+            elif kind[j] == WALL:
+                depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
+                vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
             drho += pair_div(mj, rhoj) * wp.dot(ti - transport_velocity[j], grad)
             acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, pressure_over_rho2[j], mj, params)
-    drho_dt[i] = drho_dt[i] + rhoi * drho
-    dv_dt[i] = dv_dt[i] + acc
+    drho_dt[i] = rhoi * drho
+    dv_dt[i] = acc + params.body_force
 
 
 @wp.func

@@ -30,14 +30,13 @@ def ptx(tmp_path_factory) -> dict[str, str]:
 
 
 def test_every_kernel_module_compiles_for_sm90(ptx):
-    for kernel in ("fluid_rates", "boundary_pair_rates", "xsph_correction", "shepard_density", "extrapolate_boundary", "compute_cell_keys",
+    for kernel in ("fluid_rates", "xsph_correction", "shepard_density", "extrapolate_boundary", "compute_cell_keys",
                    "bce_fluid_forces", "marker_lubrication", "sphere_lubrication"):
         assert kernel in ptx, f"{kernel} missing from the compiled PTX ({sorted(ptx)})"
 
 
 @pytest.mark.parametrize("kernel, instructions", [
     ("fluid_rates", ("sqrt.approx.f32", "div.approx.f32")),
-    ("boundary_pair_rates", ("sqrt.approx.f32", "div.approx.f32")),
     ("xsph_correction", ("sqrt.approx.f32", "div.approx.f32")),
     ("shepard_density", ("sqrt.approx.f32", "div.approx.f32")),
     ("extrapolate_boundary", ("sqrt.approx.f32",)),

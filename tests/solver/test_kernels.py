@@ -1,5 +1,4 @@
-"""SPH building blocks evaluated through Warp: the cubic spline of Eq. 1, the Tait law of Eq. 7, and the
-rates of Eqs. 4-6 against unoptimised forms of them."""
+"""SPH building blocks evaluated through Warp: the cubic spline of Eq. 1 and the Tait law of Eq. 7."""
 
 import math
 
@@ -7,10 +6,8 @@ import numpy as np
 import pytest
 import warp as wp
 
-from solver import FluidConfig, SimulationConfig
-from solver.kernels import neighbours as nk
+from solver import SimulationConfig
 from solver.kernels import sph
-from solver.kernels.boundaries import BodyGeometry, WallGeometry
 from solver.simulation import sph_params
 from solver.validation import transient_poiseuille_config
 
@@ -177,97 +174,3 @@ def test_midpoint_rates_across_periodic_faces_match_all_pairs(device):
     assert ((x[:, 0] >= size[0]) | (x[:, 2] < 0)).sum() > 100, "markers must have crossed the faces"
     integrator.evaluate_rates()
     _assert_rates_match_all_pairs(sim)
-
-
-@wp.kernel
-def _one_pass_rates(grid: nk.CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
-                    v: wp.array(dtype=wp.vec3), transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
-                    pressure_over_rho2: wp.array(dtype=float), mass: wp.array(dtype=float),
-                    kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
-                    surface_normal: wp.array(dtype=wp.vec3), surface_depth: wp.array(dtype=float),
-                    boundary_omega: wp.array(dtype=wp.vec3), walls: WallGeometry, bodies: BodyGeometry,
-                    params: sph.SPHParams, drho_dt: wp.array(dtype=float), dv_dt: wp.array(dtype=wp.vec3)):
-    """The rates in one pass over all neighbours, boundary pairs in a branch (the solver's form
-    before fluid_rates and boundary_pair_rates were split): the reference for the split."""
-    i = wp.tid()
-    if kind[i] != sph.FLUID:
-        return
-    xi = x[i]
-    drho = float(0.0)
-    acc = wp.vec3(0.0)
-    cp = nk.cell_position(grid, xi)
-    for s in range(grid.segments):
-        seg, image = nk.stencil_segment(grid, cp, replica[i], s)
-        for j in range(seg[0], seg[1]):
-            xij = xi - x[j] + image
-            r2 = wp.dot(xij, xij)
-            if r2 >= params.support * params.support or j == i:
-                continue
-            grad = sph.kernel_gradient(xij, wp.sqrt(r2), params)
-            vij = v[i] - v[j]
-            if kind[j] == sph.BODY:
-                body = bodies.bce_body[marker_id[j] - bodies.first_bce]
-                vij = sph.body_no_slip_difference(grid, bodies, body, xi, xij, vij, surface_depth[j],
-                                                  boundary_omega[j], params)
-            elif kind[j] == sph.WALL:
-                vij = sph.wall_no_slip_difference(walls, xi, xij, vij, surface_normal[j], surface_depth[j], params)
-            drho += mass[j] / rho[j] * wp.dot(transport_velocity[i] - transport_velocity[j], grad)
-            acc += sph.pair_acceleration(xij, r2, grad, rho[i], pressure_over_rho2[i], vij, rho[j],
-                                         pressure_over_rho2[j], mass[j], params)
-    drho_dt[i] = rho[i] * drho
-    dv_dt[i] = acc + params.body_force
-
-
-def _wall_and_body_box(domain_kind) -> SimulationConfig:
-    """A channel (Couette, walls sliding) or a pipe with a spinning sphere 0.6 a from the wall, fluid jittered."""
-    from solver import BodyConfig, ChannelDomain, PipeDomain, TimeConfig
-
-    a = 3 * DX
-    if domain_kind == "channel":
-        domain = ChannelDomain(width=14 * DX, length=10 * DX, depth=9 * DX, bottom_wall_velocity=-1e-3,
-                               top_wall_velocity=1e-3)
-        centre = (5 * DX, a + 0.6 * a, 4.5 * DX)
-    else:
-        domain = PipeDomain(radius=7 * DX, length=10 * DX)
-        centre = (5 * DX, 0.0, 7 * DX - a - 0.6 * a)
-    return SimulationConfig(domain=domain, spacing=DX, jitter=0.2, seed=3, body_force=(0.1, 0.0, 0.0),
-                            fluid=FluidConfig(reference_velocity=1e-2),
-                            time=TimeConfig(end_time=1e-3, sample_interval=1e-3),
-                            bodies=(BodyConfig.sphere(a, centre, velocity=(2e-3, -1e-3, 5e-4),
-                                                      angular_velocity=(10.0, -20.0, 30.0)),))
-
-
-@pytest.mark.parametrize("domain_kind", ["channel", "pipe"])
-def test_split_boundary_pairs_match_the_one_pass_rates(domain_kind, device):
-    """fluid_rates (fluid neighbours) plus boundary_pair_rates (wall and BCE neighbours of the
-    flagged markers) equal the one-pass rates to float32 round-off, next to sliding walls and a
-    spinning sphere, with random velocities and densities; and the flagged markers are exactly the
-    fluid markers with a boundary marker within the support (brute force)."""
-    from solver import Simulation
-
-    sim = Simulation(_wall_and_body_box(domain_kind), device=device)
-    rng = np.random.default_rng(4)
-    sim.set_fluid_velocities(rng.normal(0, 1e-2, (sim.fluid_count, 3)))
-    m, integrator = sim.markers, sim.integrator
-    m.rho.assign((m.rho.numpy() * (1 + rng.uniform(-0.01, 0.01, sim.marker_count))).astype(np.float32))
-    integrator.sort()
-    sim.bodies.place_markers(m, sim.cells.grid)
-    integrator.evaluate_rates()
-    drho, dv = m.drho_dt.numpy(), m.dv_dt.numpy()
-    reference = wp.zeros_like(m.drho_dt), wp.zeros_like(m.dv_dt)
-    wp.launch(_one_pass_rates, dim=m.count, device=m.x.device, inputs=[
-        sim.cells.grid, m.x, m.replica, m.v, m.transport_velocity, m.rho, m.pressure_over_rho2, m.mass, m.kind,
-        m.marker_id, m.surface_normal, m.surface_depth, m.boundary_omega, integrator.walls,
-        integrator.body_geometry, integrator.params, *reference])
-    drho_ref, dv_ref = (r.numpy() for r in reference)
-    np.testing.assert_allclose(drho, drho_ref, rtol=0, atol=2e-6 * np.abs(drho_ref).max())
-    np.testing.assert_allclose(dv, dv_ref, rtol=0, atol=2e-6 * np.abs(dv_ref).max())
-
-    kind, x = m.kind.numpy(), m.x.numpy().astype(float)
-    fluid, boundary = np.flatnonzero(kind == sph.FLUID), np.flatnonzero(kind != sph.FLUID)
-    period = np.array([10 * DX, np.inf, 9 * DX if domain_kind == "channel" else np.inf])
-    d = x[fluid, None, :] - x[None, boundary, :]
-    d -= np.where(np.isfinite(period), period, 0) * np.round(d / np.where(np.isfinite(period), period, 1))
-    within = (np.linalg.norm(d, axis=2) < sim.config.kernel_support).any(axis=1)
-    assert 0.1 < within.mean() < 0.9, "the case must hold markers near and away from the boundaries"
-    np.testing.assert_array_equal(m.near_boundary.numpy()[fluid], within.astype(np.int32))
