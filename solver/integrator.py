@@ -44,16 +44,17 @@ class Integrator:
     def _boundary_conditions(self) -> None:
         m, g, p = self.m, self.cells.grid, self.params
         self._launch(sph.equation_of_state, [m.kind, m.rho, p, m.pressure, m.pressure_over_rho2])
-        self._launch(sph.extrapolate_boundary,
-                     [g, m.x, m.replica, m.rho, m.kind, m.boundary_accel, p, m.pressure, m.rho, m.pressure_over_rho2])
+        self._launch(sph.extrapolate_boundary, [g, m.position_mass, m.replica, m.rho, m.kind, m.boundary_accel, p,
+                                                m.pressure, m.rho, m.pressure_over_rho2])
 
     def evaluate_rates(self) -> None:
         """drho/dt, dv/dt and the XSPH transport velocity of the current state."""
         m, g, p = self.m, self.cells.grid, self.params
         self._boundary_conditions()
-        self._launch(sph.xsph_correction, [g, m.x, m.replica, m.v, m.rho, m.mass, m.kind, p, m.transport_velocity])
-        self._launch(sph.fluid_rates, [g, m.x, m.replica, m.v, m.transport_velocity, m.rho, m.pressure_over_rho2, m.mass,
-                                       m.kind, m.marker_id, m.surface_normal, m.surface_depth, m.boundary_omega,
+        self._launch(sph.xsph_correction, [g, m.position_mass, m.replica, m.velocity_density, m.kind, p,
+                                           m.transport_velocity])
+        self._launch(sph.fluid_rates, [g, m.position_mass, m.replica, m.velocity_density, m.transport_pressure, m.kind,
+                                       m.marker_id, m.surface_normal, m.surface_depth, m.boundary_omega,
                                        self.walls, self.body_geometry, p, m.drho_dt, m.dv_dt])
 
     def reinitialise_density(self) -> None:
@@ -61,7 +62,7 @@ class Integrator:
         m, g, p = self.m, self.cells.grid, self.params
         self._boundary_conditions()
         rho_new = m.scratch[wp.float32]
-        self._launch(sph.shepard_density, [g, m.x, m.replica, m.rho, m.mass, m.kind, p, rho_new])
+        self._launch(sph.shepard_density, [g, m.position_mass, m.replica, m.velocity_density, m.kind, p, rho_new])
         wp.copy(m.rho, rho_new)
 
     def advance_stage(self, dt: float, last_stage: bool) -> None:

@@ -19,6 +19,15 @@ SORTED_FIELDS = ("x", "v", "rho", "mass", "kind", "replica", "marker_id", "surfa
 CHECKPOINT_FIELDS = SORTED_FIELDS + ("pressure",)
 
 
+def record_part(records: wp.array, dtype) -> wp.array:
+    """A strided view of packed vec4 ``records``: their first three floats (dtype vec3) or their
+    fourth (dtype float); it shares their memory, which ``records`` keeps alive."""
+    offset = 0 if dtype == wp.vec3 else 12
+    view = wp.array(ptr=records.ptr + offset, dtype=dtype, shape=records.shape, strides=(16,), device=records.device)
+    view._ref = records  # Warp keeps an array's owner alive through _ref
+    return view
+
+
 @dataclass
 class DeviceMarkers:
     """Structure-of-arrays marker storage.
@@ -32,6 +41,12 @@ class DeviceMarkers:
     scratch: one spare array per element type (vec3, float, int32) for reordering and for kernels
     that must not write their input in place (one each rather than one per field: 40 bytes a marker
     less, at the cost of a copy per field and sort).
+
+    Three pairs of them share a packed record of four floats, which the pair loops read in one
+    load (kernels.loads): position_mass (x, mass), velocity_density (v, rho) and
+    transport_pressure (transport_velocity, p / rho^2). x, mass, v, rho, transport_velocity and
+    pressure_over_rho2 are strided views of those records, so every other kernel reads and
+    writes them as before, and the packing costs no memory.
     """
 
     x: wp.array
@@ -54,6 +69,9 @@ class DeviceMarkers:
     drho_dt: wp.array
     dv_dt: wp.array
     scratch: dict
+    position_mass: wp.array
+    velocity_density: wp.array
+    transport_pressure: wp.array
 
     @classmethod
     def from_markers(cls, m: MarkerSet, density: float, device, replica: np.ndarray | None = None) -> "DeviceMarkers":
@@ -67,11 +85,16 @@ class DeviceMarkers:
         def zeros(dtype):
             return wp.zeros(n, dtype=dtype, device=device)
 
+        position_mass = wp.array(np.column_stack([m.positions, m.masses]).astype(np.float32), dtype=wp.vec4,
+                                 device=device)
+        velocity_density = wp.array(np.column_stack([m.velocities, np.full(n, density)]).astype(np.float32),
+                                    dtype=wp.vec4, device=device)
+        transport_pressure = zeros(wp.vec4)
         state = dict(
-            x=vec(m.positions),
-            v=vec(m.velocities),
-            rho=wp.array(np.full(n, density, dtype=np.float32), dtype=float, device=device),
-            mass=wp.array(m.masses.astype(np.float32), dtype=float, device=device),
+            x=record_part(position_mass, wp.vec3),
+            v=record_part(velocity_density, wp.vec3),
+            rho=record_part(velocity_density, float),
+            mass=record_part(position_mass, float),
             kind=wp.array(m.kinds.astype(np.int32), dtype=wp.int32, device=device),
             replica=wp.array(replica, dtype=wp.int32, device=device),
             marker_id=wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=device),
@@ -82,16 +105,19 @@ class DeviceMarkers:
         return cls(
             **state,
             pressure=zeros(float),
-            pressure_over_rho2=zeros(float),
+            pressure_over_rho2=record_part(transport_pressure, float),
             boundary_accel=zeros(wp.vec3),
             boundary_omega=zeros(wp.vec3),
             x0=zeros(wp.vec3),
             v0=zeros(wp.vec3),
             rho0=zeros(float),
-            transport_velocity=zeros(wp.vec3),
+            transport_velocity=record_part(transport_pressure, wp.vec3),
             drho_dt=zeros(float),
             dv_dt=zeros(wp.vec3),
             scratch=scratch,
+            position_mass=position_mass,
+            velocity_density=velocity_density,
+            transport_pressure=transport_pressure,
         )
 
     @property

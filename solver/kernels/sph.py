@@ -25,6 +25,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})
 
 from .arithmetic import pair_div, pair_sqrt
+from .loads import load_record
 from .boundaries import BodyGeometry, WallGeometry, distance_to_body, distance_to_wall
 from .neighbours import CellGrid, cell_position, stencil_segment, wrap_position
 
@@ -58,6 +59,12 @@ class SPHParams:
     xsph: float
     body_force: wp.vec3
     max_slip_factor: float
+
+
+@wp.func
+def record_position(record: wp.vec4) -> wp.vec3:
+    """The vector part (first three floats) of a packed marker record (solver.state)."""
+    return wp.vec3(record[0], record[1], record[2])
 
 
 @wp.func
@@ -122,7 +129,7 @@ def equation_of_state(kind: wp.array(dtype=wp.int32), rho: wp.array(dtype=float)
 
 
 @wp.kernel
-def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
+def extrapolate_boundary(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica: wp.array(dtype=wp.int32),
                          rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                          boundary_accel: wp.array(dtype=wp.vec3), params: SPHParams,
                          pressure: wp.array(dtype=float), density: wp.array(dtype=float),
@@ -131,12 +138,13 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp
 
     p_w = (sum_f p_f W + (f - a_w) . sum_f rho_f x_wf W) / sum_f W (Adami et al. 2012, Eq. 27) and
     rho_w from Eq. 7 inverted. A boundary marker with no fluid within its support takes the
-    background pressure and rho0.
+    background pressure and rho0. position_mass: the packed (x, m) records (solver.state); rho
+    and density may be the same array (the fluid's is read, the boundary's written).
     """
     i = wp.tid()
     if kind[i] == FLUID:
         return
-    xi = x[i]
+    xi = record_position(load_record(position_mass, i))
     sum_w = float(0.0)
     sum_pw = float(0.0)
     sum_rxw = wp.vec3(0.0)
@@ -147,7 +155,7 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp
         for j in range(seg[0], seg[1]):
             if kind[j] != FLUID:
                 continue
-            xij = xi - x[j] + image
+            xij = xi - record_position(load_record(position_mass, j)) + image
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support:
                 continue
@@ -166,49 +174,52 @@ def extrapolate_boundary(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp
 
 
 @wp.kernel
-def xsph_correction(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
-                    v: wp.array(dtype=wp.vec3),
-                    rho: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
+def xsph_correction(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica: wp.array(dtype=wp.int32),
+                    velocity_density: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
                     params: SPHParams, transport_velocity: wp.array(dtype=wp.vec3)):
     """<v_a> = v_a + zeta sum_b m_b / rho_ab (v_b - v_a) W_ab (Eqs. 10-11) for each fluid marker.
 
     Boundary markers enter with their own (wall or body) velocity; their <v> is that velocity.
+    position_mass, velocity_density: the packed (x, m) and (v, rho) records (solver.state).
     """
     i = wp.tid()
-    vi = v[i]
+    own = load_record(velocity_density, i)
+    vi = record_position(own)
     if kind[i] != FLUID:
         transport_velocity[i] = vi
         return
-    xi = x[i]
-    rhoi = rho[i]
+    xi = record_position(load_record(position_mass, i))
+    rhoi = own[3]
     dv = wp.vec3(0.0)
     cp = cell_position(grid, xi)
     rep = replica[i]
     for s in range(grid.segments):
         seg, image = stencil_segment(grid, cp, rep, s)
         for j in range(seg[0], seg[1]):
-            xij = xi - x[j] + image
+            xm = load_record(position_mass, j)
+            xij = xi - record_position(xm) + image
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support:
                 continue
-            dv += (v[j] - vi) * pair_div(mass[j] * kernel_value(pair_sqrt(r2), params), 0.5 * (rhoi + rho[j]))
+            vr = load_record(velocity_density, j)
+            dv += (record_position(vr) - vi) * pair_div(xm[3] * kernel_value(pair_sqrt(r2), params), 0.5 * (rhoi + vr[3]))
     transport_velocity[i] = vi + params.xsph * dv
 
 
 @wp.kernel
-def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
-                    rho: wp.array(dtype=float),
-                    mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32), params: SPHParams,
+def shepard_density(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica: wp.array(dtype=wp.int32),
+                    velocity_density: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32), params: SPHParams,
                     rho_out: wp.array(dtype=float)):
     """Density re-initialisation, Eq. 9 normalised by Shepard: sum_b m_b W_ab / sum_b (m_b / rho_b) W_ab.
 
-    The sums run over fluid and boundary markers and include the marker itself.
+    The sums run over fluid and boundary markers and include the marker itself. position_mass,
+    velocity_density: the packed (x, m) and (v, rho) records (solver.state).
     """
     i = wp.tid()
     if kind[i] != FLUID:
-        rho_out[i] = rho[i]
+        rho_out[i] = load_record(velocity_density, i)[3]
         return
-    xi = x[i]
+    xi = record_position(load_record(position_mass, i))
     num = float(0.0)
     den = float(0.0)
     cp = cell_position(grid, xi)
@@ -216,13 +227,14 @@ def shepard_density(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arra
     for s in range(grid.segments):
         seg, image = stencil_segment(grid, cp, rep, s)
         for j in range(seg[0], seg[1]):
-            xij = xi - x[j] + image
+            xm = load_record(position_mass, j)
+            xij = xi - record_position(xm) + image
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support:
                 continue
-            mw = mass[j] * kernel_value(pair_sqrt(r2), params)
+            mw = xm[3] * kernel_value(pair_sqrt(r2), params)
             num += mw
-            den += pair_div(mw, rho[j])
+            den += pair_div(mw, load_record(velocity_density, j)[3])
     rho_out[i] = num / den
 
 
@@ -260,10 +272,9 @@ def pair_acceleration(xij: wp.vec3, r2: float, grad: wp.vec3, rho_i: float, p_ov
 
 
 @wp.kernel
-def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
-                v: wp.array(dtype=wp.vec3),
-                transport_velocity: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
-                pressure_over_rho2: wp.array(dtype=float), mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
+def fluid_rates(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica: wp.array(dtype=wp.int32),
+                velocity_density: wp.array(dtype=wp.vec4), transport_pressure: wp.array(dtype=wp.vec4),
+                kind: wp.array(dtype=wp.int32),
                 marker_id: wp.array(dtype=wp.int32), surface_normal: wp.array(dtype=wp.vec3),
                 surface_depth: wp.array(dtype=float), boundary_omega: wp.array(dtype=wp.vec3),
                 walls: WallGeometry, bodies: BodyGeometry, params: SPHParams, drho_dt: wp.array(dtype=float),
@@ -272,16 +283,20 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
 
     Boundary neighbours enter the pressure term with their extrapolated pressure, and the viscous
     term with the no-slip extrapolation described in the module docstring (boundary_omega: the
-    angular velocity of a BCE marker's body; walls do not rotate).
+    angular velocity of a BCE marker's body; walls do not rotate). position_mass,
+    velocity_density, transport_pressure: the packed (x, m), (v, rho) and (<v>, p / rho^2)
+    records (solver.state).
     """
     i = wp.tid()
     if kind[i] != FLUID:
         return
-    xi = x[i]
-    vi = v[i]
-    ti = transport_velocity[i]
-    rhoi = rho[i]
-    pi_over_rho2 = pressure_over_rho2[i]
+    xi = record_position(load_record(position_mass, i))
+    own = load_record(velocity_density, i)
+    vi = record_position(own)
+    rhoi = own[3]
+    own_transport = load_record(transport_pressure, i)
+    ti = record_position(own_transport)
+    pi_over_rho2 = own_transport[3]
     drho = float(0.0)
     acc = wp.vec3(0.0)
     cp = cell_position(grid, xi)
@@ -289,14 +304,17 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
     for s in range(grid.segments):
         seg, image = stencil_segment(grid, cp, rep, s)
         for j in range(seg[0], seg[1]):
-            xij = xi - x[j] + image
+            xm = load_record(position_mass, j)
+            xij = xi - record_position(xm) + image
             r2 = wp.dot(xij, xij)
             if r2 >= params.support * params.support or j == i:
                 continue
             grad = kernel_gradient(xij, pair_sqrt(r2), params)
-            rhoj = rho[j]
-            mj = mass[j]
-            vij = vi - v[j]
+            vr = load_record(velocity_density, j)
+            tp = load_record(transport_pressure, j)
+            rhoj = vr[3]
+            mj = xm[3]
+            vij = vi - record_position(vr)
             if kind[j] == BODY:
                 body = bodies.bce_body[marker_id[j] - bodies.first_bce]
                 beta = no_slip_factor(distance_to_body(grid, bodies, body, xi), surface_depth[j], params)
@@ -304,8 +322,8 @@ def fluid_rates(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dt
             elif kind[j] == WALL:
                 depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
                 vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
-            drho += pair_div(mj, rhoj) * wp.dot(ti - transport_velocity[j], grad)
-            acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, pressure_over_rho2[j], mj, params)
+            drho += pair_div(mj, rhoj) * wp.dot(ti - record_position(tp), grad)
+            acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, tp[3], mj, params)
     drho_dt[i] = rhoi * drho
     dv_dt[i] = acc + params.body_force
 

@@ -1,6 +1,7 @@
 """The solver's kernels as CUDA code, compiled here without a GPU (Warp's NVRTC, ahead of time, for
-the H100's sm_90): code that only a GPU build sees (kernels.arithmetic's inline PTX) must compile,
-and the pair loops must take their square roots and divisions from the approximate instructions."""
+the H100's sm_90): code that only a GPU build sees (kernels.arithmetic's inline PTX, kernels.loads'
+float4 loads) must compile, the pair loops must take their square roots and divisions from the
+approximate instructions, and read the packed marker records in 16-byte loads."""
 
 import importlib
 import re
@@ -45,3 +46,13 @@ def test_every_kernel_module_compiles_for_sm90(ptx):
 def test_pair_loops_use_the_approximate_instructions(ptx, kernel, instructions):
     for instruction in instructions:
         assert instruction in ptx[kernel], f"{kernel} has no {instruction}"
+
+
+@pytest.mark.parametrize("kernel", ["fluid_rates", "xsph_correction", "shepard_density", "extrapolate_boundary"])
+def test_pair_loops_read_packed_records_in_16_byte_loads(ptx, kernel):
+    """Each candidate's position and mass come in one ld.global.nc.v4.f32 (kernels.loads): the
+    loops hold vector loads, and no scalar float load is left in XSPH and Shepard's loops, which
+    read nothing but packed records."""
+    assert "ld.global.nc.v4.f32" in ptx[kernel], f"{kernel} has no 16-byte loads"
+    if kernel in ("xsph_correction", "shepard_density"):
+        assert not re.search(r"ld\.global(\.nc)?\.f32", ptx[kernel]), f"{kernel} still loads single floats"
