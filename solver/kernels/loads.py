@@ -26,3 +26,9 @@ _LOAD_SNIPPET = """
 def load_record(records: wp.array(dtype=wp.vec4), i: int) -> wp.vec4:
     """records[i] of a contiguous vec4 array that the calling kernel does not write, in one load."""
     ...
+
+
+@wp.func
+def record_position(record: wp.vec4) -> wp.vec3:
+    """The vector part (first three floats) of a packed record."""
+    return wp.vec3(record[0], record[1], record[2])

@@ -28,6 +28,8 @@ from typing import Any
 
 import warp as wp
 
+from .loads import load_record, record_position
+
 # Forward-only kernels: no adjoints are compiled (half the compile time).
 wp.set_module_options({"enable_backward": False})
 
@@ -173,6 +175,43 @@ def stencil_segment(grid: CellGrid, s: wp.vec3, replica: int, k: int):
         return empty, image
     base = replica * grid.cells_per_replica + (cz * grid.dims[1] + cy) * nx
     return wp.vec2i(grid.cell_start[base + lo], grid.cell_start[base + hi + 1]), image
+
+
+#: Candidates a neighbour mask covers: the bits of a uint32.
+MASK_WIDTH = wp.constant(32)
+
+_LOWEST_BIT_SNIPPET = """
+#if defined(__CUDA_ARCH__)
+    return __ffs(mask) - 1;
+#else
+    return __builtin_ctz(mask);
+#endif
+"""
+
+
+@wp.func_native(_LOWEST_BIT_SNIPPET)
+def lowest_bit(mask: wp.uint32) -> int:
+    """Index of the lowest set bit of a non-zero mask."""
+    ...
+
+
+@wp.func
+def neighbour_mask(positions: wp.array(dtype=wp.vec4), xi: wp.vec3, image: wp.vec3, start: int, stop: int,
+                   radius: float, own: int) -> wp.uint32:
+    """Bit k set for each candidate j = start + k (k < MASK_WIDTH, j < stop) other than ``own``
+    with |xi - x_j + image| < radius [m]; positions: packed records, x in the first three floats.
+
+    A pair loop tests a stencil segment's candidates into a mask first, then evaluates the set
+    bits in order (``lowest_bit``): the lanes of a GPU warp then run the costly pair body once
+    per neighbour of the lane with most of them, rather than once per candidate of the lane with
+    most of those, while each lane's sum keeps the order of the candidates.
+    """
+    mask = wp.uint32(0)
+    for j in range(start, wp.min(stop, start + MASK_WIDTH)):
+        xij = xi - record_position(load_record(positions, j)) + image
+        if wp.dot(xij, xij) < radius * radius and j != own:
+            mask = mask | (wp.uint32(1) << wp.uint32(j - start))
+    return mask
 
 
 @wp.func

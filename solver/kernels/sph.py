@@ -12,11 +12,15 @@ marker's exact distance from the surface (kernels.boundaries), which matters on 
 spacings across. For a rotating body the same extrapolation is applied to the fluid's velocity
 relative to the body's rigid motion, which adds -(beta - 1) omega x x_aw (no_slip_difference).
 
-The costly pair loops (XSPH, continuity and momentum) evaluate a candidate as soon as it lies
-within the support. A form that first gathered the ~81 neighbours among the ~270 candidates into
-a per-thread index vector, then evaluated them (to spare a GPU warp the divergent branch at each
-candidate), gave the same sums to the bit but took 2.4x as long on an H100 (10.7 against 4.3 ms
-per stage at 1e6 markers, reports/benchmarks/h100_pair_loops_before_after.json), and was removed.
+The costly pair loops (XSPH, continuity and momentum, boundary extrapolation, Shepard) read the
+packed marker records of solver.state, one 16-byte load each (kernels.loads). They test each
+stencil segment's candidates into a bit mask of those within the support first, then evaluate the
+set bits in order (kernels.neighbours.neighbour_mask): on a GPU the lanes of a warp then run the
+pair body about once per neighbour, not once per candidate of whichever lane has most of them
+(about 81 neighbours among 270 candidates), and each marker's sums keep the candidates' order, so
+the rates are those of a loop that evaluates each candidate as it comes, to the bit. A form that
+gathered the neighbours into a per-thread index vector instead took 2.4x as long on an H100
+(local memory; reports/benchmarks/h100_pair_loops_before_after.json).
 """
 
 import warp as wp
@@ -25,9 +29,9 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})
 
 from .arithmetic import pair_div, pair_sqrt
-from .loads import load_record
+from .loads import load_record, record_position
 from .boundaries import BodyGeometry, WallGeometry, distance_to_body, distance_to_wall
-from .neighbours import CellGrid, cell_position, stencil_segment, wrap_position
+from .neighbours import MASK_WIDTH, CellGrid, cell_position, lowest_bit, neighbour_mask, stencil_segment, wrap_position
 
 FLUID = wp.constant(0)
 WALL = wp.constant(1)
@@ -59,12 +63,6 @@ class SPHParams:
     xsph: float
     body_force: wp.vec3
     max_slip_factor: float
-
-
-@wp.func
-def record_position(record: wp.vec4) -> wp.vec3:
-    """The vector part (first three floats) of a packed marker record (solver.state)."""
-    return wp.vec3(record[0], record[1], record[2])
 
 
 @wp.func
@@ -152,17 +150,18 @@ def extrapolate_boundary(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4),
     rep = replica[i]
     for s in range(grid.segments):
         seg, image = stencil_segment(grid, cp, rep, s)
-        for j in range(seg[0], seg[1]):
-            if kind[j] != FLUID:
-                continue
-            xij = xi - record_position(load_record(position_mass, j)) + image
-            r2 = wp.dot(xij, xij)
-            if r2 >= params.support * params.support:
-                continue
-            w = kernel_value(pair_sqrt(r2), params)
-            sum_w += w
-            sum_pw += pressure[j] * w
-            sum_rxw += xij * (rho[j] * w)
+        for start in range(seg[0], seg[1], MASK_WIDTH):
+            mask = neighbour_mask(position_mass, xi, image, start, seg[1], params.support, -1)
+            while mask != wp.uint32(0):
+                j = start + lowest_bit(mask)
+                mask = mask & (mask - wp.uint32(1))
+                if kind[j] != FLUID:
+                    continue
+                xij = xi - record_position(load_record(position_mass, j)) + image
+                w = kernel_value(pair_sqrt(wp.dot(xij, xij)), params)
+                sum_w += w
+                sum_pw += pressure[j] * w
+                sum_rxw += xij * (rho[j] * w)
     p_w = params.background_pressure
     rho_w = params.rho0
     if sum_w > 0.0:
@@ -195,14 +194,16 @@ def xsph_correction(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), repl
     rep = replica[i]
     for s in range(grid.segments):
         seg, image = stencil_segment(grid, cp, rep, s)
-        for j in range(seg[0], seg[1]):
-            xm = load_record(position_mass, j)
-            xij = xi - record_position(xm) + image
-            r2 = wp.dot(xij, xij)
-            if r2 >= params.support * params.support:
-                continue
-            vr = load_record(velocity_density, j)
-            dv += (record_position(vr) - vi) * pair_div(xm[3] * kernel_value(pair_sqrt(r2), params), 0.5 * (rhoi + vr[3]))
+        for start in range(seg[0], seg[1], MASK_WIDTH):
+            mask = neighbour_mask(position_mass, xi, image, start, seg[1], params.support, -1)
+            while mask != wp.uint32(0):
+                j = start + lowest_bit(mask)
+                mask = mask & (mask - wp.uint32(1))
+                xm = load_record(position_mass, j)
+                xij = xi - record_position(xm) + image
+                vr = load_record(velocity_density, j)
+                w = kernel_value(pair_sqrt(wp.dot(xij, xij)), params)
+                dv += (record_position(vr) - vi) * pair_div(xm[3] * w, 0.5 * (rhoi + vr[3]))
     transport_velocity[i] = vi + params.xsph * dv
 
 
@@ -226,15 +227,16 @@ def shepard_density(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), repl
     rep = replica[i]
     for s in range(grid.segments):
         seg, image = stencil_segment(grid, cp, rep, s)
-        for j in range(seg[0], seg[1]):
-            xm = load_record(position_mass, j)
-            xij = xi - record_position(xm) + image
-            r2 = wp.dot(xij, xij)
-            if r2 >= params.support * params.support:
-                continue
-            mw = xm[3] * kernel_value(pair_sqrt(r2), params)
-            num += mw
-            den += pair_div(mw, load_record(velocity_density, j)[3])
+        for start in range(seg[0], seg[1], MASK_WIDTH):
+            mask = neighbour_mask(position_mass, xi, image, start, seg[1], params.support, -1)
+            while mask != wp.uint32(0):
+                j = start + lowest_bit(mask)
+                mask = mask & (mask - wp.uint32(1))
+                xm = load_record(position_mass, j)
+                xij = xi - record_position(xm) + image
+                mw = xm[3] * kernel_value(pair_sqrt(wp.dot(xij, xij)), params)
+                num += mw
+                den += pair_div(mw, load_record(velocity_density, j)[3])
     rho_out[i] = num / den
 
 
@@ -303,27 +305,29 @@ def fluid_rates(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica:
     rep = replica[i]
     for s in range(grid.segments):
         seg, image = stencil_segment(grid, cp, rep, s)
-        for j in range(seg[0], seg[1]):
-            xm = load_record(position_mass, j)
-            xij = xi - record_position(xm) + image
-            r2 = wp.dot(xij, xij)
-            if r2 >= params.support * params.support or j == i:
-                continue
-            grad = kernel_gradient(xij, pair_sqrt(r2), params)
-            vr = load_record(velocity_density, j)
-            tp = load_record(transport_pressure, j)
-            rhoj = vr[3]
-            mj = xm[3]
-            vij = vi - record_position(vr)
-            if kind[j] == BODY:
-                body = bodies.bce_body[marker_id[j] - bodies.first_bce]
-                beta = no_slip_factor(distance_to_body(grid, bodies, body, xi), surface_depth[j], params)
-                vij = no_slip_difference(vij, xij, beta, boundary_omega[j])
-            elif kind[j] == WALL:
-                depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
-                vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
-            drho += pair_div(mj, rhoj) * wp.dot(ti - record_position(tp), grad)
-            acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, tp[3], mj, params)
+        for start in range(seg[0], seg[1], MASK_WIDTH):
+            mask = neighbour_mask(position_mass, xi, image, start, seg[1], params.support, i)
+            while mask != wp.uint32(0):
+                j = start + lowest_bit(mask)
+                mask = mask & (mask - wp.uint32(1))
+                xm = load_record(position_mass, j)
+                xij = xi - record_position(xm) + image
+                r2 = wp.dot(xij, xij)
+                grad = kernel_gradient(xij, pair_sqrt(r2), params)
+                vr = load_record(velocity_density, j)
+                tp = load_record(transport_pressure, j)
+                rhoj = vr[3]
+                mj = xm[3]
+                vij = vi - record_position(vr)
+                if kind[j] == BODY:
+                    body = bodies.bce_body[marker_id[j] - bodies.first_bce]
+                    beta = no_slip_factor(distance_to_body(grid, bodies, body, xi), surface_depth[j], params)
+                    vij = no_slip_difference(vij, xij, beta, boundary_omega[j])
+                elif kind[j] == WALL:
+                    depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
+                    vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
+                drho += pair_div(mj, rhoj) * wp.dot(ti - record_position(tp), grad)
+                acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, tp[3], mj, params)
     drho_dt[i] = rhoi * drho
     dv_dt[i] = acc + params.body_force
 

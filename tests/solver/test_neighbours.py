@@ -1,12 +1,14 @@
 """The cell list finds exactly the brute-force neighbour sets, across periodic faces, at negative
 coordinates and within each replica of a batch; the trimmed stencil visits fewer candidates; a
-segment's periodic image gives the per-pair minimum-image separation to the bit."""
+segment's periodic image gives the per-pair minimum-image separation to the bit; a neighbour mask
+holds exactly the candidates within the radius, and its bits come out in candidate order."""
 
 import numpy as np
 import pytest
 import warp as wp
 
-from solver.kernels.neighbours import CellGrid, cell_position, separation, stencil_segment
+from solver.kernels.neighbours import (MASK_WIDTH, CellGrid, cell_position, lowest_bit, neighbour_mask, separation,
+                                      stencil_segment)
 from solver.neighbours import CellList
 
 MAX_NEIGHBOURS = 256
@@ -145,3 +147,38 @@ def test_segment_image_equals_minimum_image_to_the_bit(reach, device):
     wp.launch(_image_mismatch, dim=n, device=device, inputs=[cells.grid, xs, replica, radius, mismatches, wrapped])
     assert wrapped.numpy().sum() > 1000, "the test must exercise pairs across the periodic faces"
     assert mismatches.numpy().sum() == 0
+
+
+@wp.kernel
+def _masked_candidates(positions: wp.array(dtype=wp.vec4), image: wp.vec3, stop: int, radius: float, own: int,
+                       found: wp.array(dtype=wp.int32), count: wp.array(dtype=wp.int32)):
+    """Marker 0's candidates 0 .. stop - 1 within radius, as the pair loops visit them: mask by mask."""
+    xi = wp.vec3(positions[0][0], positions[0][1], positions[0][2])
+    n = int(0)
+    for start in range(0, stop, MASK_WIDTH):
+        mask = neighbour_mask(positions, xi, image, start, stop, radius, own)
+        while mask != wp.uint32(0):
+            found[n] = start + lowest_bit(mask)
+            mask = mask & (mask - wp.uint32(1))
+            n += 1
+    count[0] = n
+
+
+@pytest.mark.parametrize("stop, own", [(5, 0), (32, -1), (33, 0), (100, 7)])
+def test_neighbour_mask_holds_the_candidates_within_the_radius_in_order(stop, own, device):
+    """Segments shorter than, equal to and longer than one mask (MASK_WIDTH = 32, so the last bit,
+    the sign bit of an int32, is set too); the marker named ``own`` is left out, every other
+    candidate within the radius of x_0 + image comes out once, in increasing order."""
+    rng = np.random.default_rng(stop)
+    x = rng.uniform(-1.0, 1.0, (100, 3)).astype(np.float32)
+    x[31] = x[0]  # bit 31 of the first mask is set
+    image = np.array([0.25, 0.0, -0.5], dtype=np.float32)
+    records = np.column_stack([x, np.ones(100)]).astype(np.float32)
+    found = wp.zeros(100, dtype=wp.int32, device=device)
+    count = wp.zeros(1, dtype=wp.int32, device=device)
+    wp.launch(_masked_candidates, dim=1, device=device,
+              inputs=[wp.array(records, dtype=wp.vec4, device=device), wp.vec3(*image), stop, 0.9, own, found, count])
+    d = x[0] - x[:stop] + image
+    expected = [j for j in range(stop) if j != own and float(np.dot(d[j], d[j])) < np.float32(0.9) ** 2]
+    assert 31 in expected or stop <= 31
+    assert found.numpy()[:count.numpy()[0]].tolist() == expected
