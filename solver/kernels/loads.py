@@ -3,8 +3,10 @@
 A pair loop reads a few attributes of each of ~270 candidates and ~81 neighbours per marker. Kept
 as separate float32 arrays (and vec3 arrays, which Warp reads one float at a time), that is about
 1600 load instructions per marker and pass. Packed four floats a record (solver.state) and read as
-one ld.global.nc.v4.f32 (CUDA's __ldg on a float4), it is about 500. On a CPU the record is read
-as it is. Only arrays that the launching kernel does not write may be read this way (the
+one ld.global.nc.v4.f32 (CUDA's __ldg on a float4), it is about 500: on an H200 the rate
+evaluation at 1e6 markers went from 3.20 to 2.63 ms per stage with the rates bitwise unchanged
+(reports/benchmarks/h200_packed_records_mask_before_after.json). On a CPU the record is read as
+it is. Only arrays that the launching kernel does not write may be read this way (the
 read-only data path may hold stale copies of what a kernel writes).
 """
 

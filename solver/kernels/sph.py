@@ -15,12 +15,14 @@ relative to the body's rigid motion, which adds -(beta - 1) omega x x_aw (no_sli
 The costly pair loops (XSPH, continuity and momentum, boundary extrapolation, Shepard) read the
 packed marker records of solver.state, one 16-byte load each (kernels.loads). They test each
 stencil segment's candidates into a bit mask of those within the support first, then evaluate the
-set bits in order (kernels.neighbours.neighbour_mask): on a GPU the lanes of a warp then run the
-pair body about once per neighbour, not once per candidate of whichever lane has most of them
-(about 81 neighbours among 270 candidates), and each marker's sums keep the candidates' order, so
-the rates are those of a loop that evaluates each candidate as it comes, to the bit. A form that
-gathered the neighbours into a per-thread index vector instead took 2.4x as long on an H100
-(local memory; reports/benchmarks/h100_pair_loops_before_after.json).
+set bits in order (kernels.neighbours.neighbour_mask), so that the lanes of a GPU warp do not run
+the pair body at every candidate where any lane has a neighbour (about 81 neighbours among 270
+candidates). Each marker's sums keep the candidates' order, so the rates are those of a loop that
+evaluates each candidate as it comes, to the bit. On an H200 the masks took the rate evaluation at
+1e6 markers from 2.63 to 2.45 ms, less than the 2x their idea promised
+(reports/benchmarks/h200_packed_records_mask_before_after.json). A form that gathered the
+neighbours into a per-thread index vector instead took 2.4x as long on an H100 (local memory;
+reports/benchmarks/h100_pair_loops_before_after.json).
 """
 
 import warp as wp
