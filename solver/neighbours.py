@@ -44,6 +44,7 @@ class CellList:
         grid = nk.CellGrid()
         grid.origin = wp.vec3(*np.asarray(origin, dtype=float))
         grid.extent = wp.vec3(*extent)
+        grid.cell_width = wp.vec3(*self.cell_width)
         grid.inv_cell = wp.vec3(*(1.0 / self.cell_width))
         grid.dims = wp.vec3i(*self.dims)
         grid.periodic = wp.vec3i(*(int(p) for p in periodic))

@@ -28,6 +28,7 @@ from typing import Any
 
 import warp as wp
 
+from .arithmetic import pair_sqrt
 from .loads import load_record, record_position
 
 # Forward-only kernels: no adjoints are compiled (half the compile time).
@@ -38,7 +39,8 @@ wp.set_module_options({"enable_backward": False})
 class CellGrid:
     """The cell grid of one domain.
 
-    origin: lower corner of the box [m]; extent: box size [m]; inv_cell: 1 / cell width [1/m];
+    origin: lower corner of the box [m]; extent: box size [m]; cell_width: per axis [m]; inv_cell:
+    1 / cell_width [1/m];
     dims: cells per axis; periodic: 1 on periodic axes; reach: stencil half-width in cells;
     segments: index ranges per stencil, 2 (2 reach + 1)^2; search_radius: the distance within
     which neighbours are found [m]; cells_per_replica: dims[0] dims[1] dims[2]; cell_start: for each
@@ -48,6 +50,7 @@ class CellGrid:
 
     origin: wp.vec3
     extent: wp.vec3
+    cell_width: wp.vec3
     inv_cell: wp.vec3
     dims: wp.vec3i
     periodic: wp.vec3i
@@ -81,12 +84,15 @@ def cell_of(grid: CellGrid, x: wp.vec3) -> wp.vec3i:
 
 @wp.func
 def _wrap_cell(c: int, n: int, periodic: int) -> int:
-    """Cell index c along an axis of n cells: wrapped if periodic, -1 if outside a bounded axis."""
+    """Cell index c (-n <= c < 2n) along an axis of n cells: wrapped if periodic, -1 if outside a
+    bounded axis. A stencil reaches at most reach < n cells beyond the box (CellList)."""
     if c >= 0 and c < n:
         return c
     if periodic == 0:
         return -1
-    return (c + n) % n
+    if c < 0:
+        return c + n
+    return c - n
 
 
 @wp.func
@@ -125,7 +131,8 @@ def stencil_segment(grid: CellGrid, s: wp.vec3, replica: int, k: int):
     piece: the minimum-image separation (``separation``) once per segment instead of per pair,
     equal to it to the bit for every candidate within the search radius while positions lie in
     the box, and the same pair's separation between binnings, when a marker keeps the image of
-    its cell (module docstring).
+    its cell (module docstring). On a GPU the row's half-length takes the approximate square root
+    (kernels.arithmetic): its 2^-23 relative error is far inside the cells' margin over the support.
     """
     c = _home_cell(s, grid)
     width = 2 * grid.reach + 1
@@ -137,8 +144,8 @@ def stencil_segment(grid: CellGrid, s: wp.vec3, replica: int, k: int):
     image = wp.vec3(0.0)
     if piece == 1 and (grid.periodic[0] == 0 or (c[0] >= grid.reach and c[0] + grid.reach < grid.dims[0])):
         return empty, image  # the row cannot wrap across x: half the calls end here
-    gy = _gap(dy, s[1], c[1], 1.0 / grid.inv_cell[1])
-    gz = _gap(dz, s[2], c[2], 1.0 / grid.inv_cell[2])
+    gy = _gap(dy, s[1], c[1], grid.cell_width[1])
+    gz = _gap(dz, s[2], c[2], grid.cell_width[2])
     room = grid.search_radius * grid.search_radius - gy * gy - gz * gz
     if room < 0.0:
         return empty, image
@@ -148,7 +155,7 @@ def stencil_segment(grid: CellGrid, s: wp.vec3, replica: int, k: int):
         return empty, image
     image[1] = _image(c[1] + dy, grid.dims[1], grid.extent[1])
     image[2] = _image(c[2] + dz, grid.dims[2], grid.extent[2])
-    half = wp.sqrt(room) * grid.inv_cell[0]
+    half = pair_sqrt(room) * grid.inv_cell[0]
     nx = grid.dims[0]
     lo = wp.max(int(wp.floor(s[0] - half)), c[0] - grid.reach)
     hi = wp.min(int(wp.floor(s[0] + half)), c[0] + grid.reach)
