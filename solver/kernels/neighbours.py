@@ -203,13 +203,20 @@ def lowest_bit(mask: wp.uint32) -> int:
 
 
 @wp.func
+def next_candidate(start: int, mask: wp.uint32):
+    """The candidate index start + (lowest set bit of a non-zero ``mask``), and the mask without
+    that bit: one step of a pair loop over a ``neighbour_mask``, in increasing candidate order."""
+    return start + lowest_bit(mask), mask & (mask - wp.uint32(1))
+
+
+@wp.func
 def neighbour_mask(positions: wp.array(dtype=wp.vec4), xi: wp.vec3, image: wp.vec3, start: int, stop: int,
                    radius: float, own: int) -> wp.uint32:
     """Bit k set for each candidate j = start + k (k < MASK_WIDTH, j < stop) other than ``own``
     with |xi - x_j + image| < radius [m]; positions: packed records, x in the first three floats.
 
     A pair loop tests a stencil segment's candidates into a mask first, then evaluates the set
-    bits in order (``lowest_bit``): the lanes of a GPU warp then run the costly pair body once
+    bits in order (``next_candidate``): the lanes of a GPU warp then run the costly pair body once
     per neighbour of the lane with most of them, rather than once per candidate of the lane with
     most of those, while each lane's sum keeps the order of the candidates.
     """

@@ -33,7 +33,8 @@ wp.set_module_options({"enable_backward": False})
 from .arithmetic import pair_div, pair_sqrt
 from .loads import load_record, record_position
 from .boundaries import BodyGeometry, WallGeometry, distance_to_body, distance_to_wall
-from .neighbours import MASK_WIDTH, CellGrid, cell_position, lowest_bit, neighbour_mask, stencil_segment, wrap_position
+from .neighbours import (MASK_WIDTH, CellGrid, cell_position, neighbour_mask, next_candidate, stencil_segment,
+                         wrap_position)
 
 FLUID = wp.constant(0)
 WALL = wp.constant(1)
@@ -155,8 +156,7 @@ def extrapolate_boundary(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4),
         for start in range(seg[0], seg[1], MASK_WIDTH):
             mask = neighbour_mask(position_mass, xi, image, start, seg[1], params.support, -1)
             while mask != wp.uint32(0):
-                j = start + lowest_bit(mask)
-                mask = mask & (mask - wp.uint32(1))
+                j, mask = next_candidate(start, mask)
                 if kind[j] != FLUID:
                     continue
                 xij = xi - record_position(load_record(position_mass, j)) + image
@@ -199,8 +199,7 @@ def xsph_correction(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), repl
         for start in range(seg[0], seg[1], MASK_WIDTH):
             mask = neighbour_mask(position_mass, xi, image, start, seg[1], params.support, -1)
             while mask != wp.uint32(0):
-                j = start + lowest_bit(mask)
-                mask = mask & (mask - wp.uint32(1))
+                j, mask = next_candidate(start, mask)
                 xm = load_record(position_mass, j)
                 xij = xi - record_position(xm) + image
                 vr = load_record(velocity_density, j)
@@ -232,8 +231,7 @@ def shepard_density(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), repl
         for start in range(seg[0], seg[1], MASK_WIDTH):
             mask = neighbour_mask(position_mass, xi, image, start, seg[1], params.support, -1)
             while mask != wp.uint32(0):
-                j = start + lowest_bit(mask)
-                mask = mask & (mask - wp.uint32(1))
+                j, mask = next_candidate(start, mask)
                 xm = load_record(position_mass, j)
                 xij = xi - record_position(xm) + image
                 mw = xm[3] * kernel_value(pair_sqrt(wp.dot(xij, xij)), params)
@@ -310,8 +308,7 @@ def fluid_rates(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica:
         for start in range(seg[0], seg[1], MASK_WIDTH):
             mask = neighbour_mask(position_mass, xi, image, start, seg[1], params.support, i)
             while mask != wp.uint32(0):
-                j = start + lowest_bit(mask)
-                mask = mask & (mask - wp.uint32(1))
+                j, mask = next_candidate(start, mask)
                 xm = load_record(position_mass, j)
                 xij = xi - record_position(xm) + image
                 r2 = wp.dot(xij, xij)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from solver.kernels.neighbours import (MASK_WIDTH, CellGrid, cell_position, lowest_bit, neighbour_mask, separation,
+from solver.kernels.neighbours import (MASK_WIDTH, CellGrid, cell_position, neighbour_mask, next_candidate, separation,
                                       stencil_segment)
 from solver.neighbours import CellList
 
@@ -158,8 +158,8 @@ def _masked_candidates(positions: wp.array(dtype=wp.vec4), image: wp.vec3, stop:
     for start in range(0, stop, MASK_WIDTH):
         mask = neighbour_mask(positions, xi, image, start, stop, radius, own)
         while mask != wp.uint32(0):
-            found[n] = start + lowest_bit(mask)
-            mask = mask & (mask - wp.uint32(1))
+            j, mask = next_candidate(start, mask)
+            found[n] = j
             n += 1
     count[0] = n
 
