@@ -126,8 +126,9 @@ def phases(sim, repeats: int = 20) -> dict:
     return out
 
 
-def run_case(case: str, steps: int, device: str, reach: int | None = None) -> dict:
-    """Times ``steps`` steps of ``case``; reach: neighbour cells per search radius (default the solver's)."""
+def run_case(case: str, steps: int, device: str, reach: int | None = None, capture: bool | None = None) -> dict:
+    """Times ``steps`` steps of ``case``; reach: neighbour cells per search radius (default the
+    solver's); capture: steps replayed from captured graphs (default the solver's: on CUDA)."""
     import warp as wp
 
     from solver import BatchedSimulation
@@ -138,7 +139,7 @@ def run_case(case: str, steps: int, device: str, reach: int | None = None) -> di
     wp.init()
     cuda = wp.get_device(device).is_cuda
     before = wp.get_mempool_used_mem_current(device) if cuda else 0
-    sim = BatchedSimulation(configs, device=device, neighbour_reach=reach or DEFAULT_REACH)
+    sim = BatchedSimulation(configs, device=device, neighbour_reach=reach or DEFAULT_REACH, capture_steps=capture)
     for _ in range(sim.config.time.control_interval):  # compile, warm up, first health check
         sim.step()
     wp.synchronize_device(device)
@@ -156,7 +157,7 @@ def run_case(case: str, steps: int, device: str, reach: int | None = None) -> di
         "ms_per_step": 1e3 * wall / steps, "marker_evaluations_per_s": n * EVALUATIONS_PER_STEP * steps / wall,
         "gpu_bytes_per_marker": peak / n if peak is not None else None, "time_step_s": (sim.time - t0) / steps,
         "device": device, "device_name": wp.get_device(device).name, "warp_version": wp.__version__,
-        "reach": sim.cells.grid.reach,
+        "reach": sim.cells.grid.reach, "captured_steps": sim.integrator.capture,
     }
     if case == "segre_silberberg":
         per_hour = (sim.time - t0) / wall * 3600.0
@@ -172,7 +173,7 @@ def _line(r: dict) -> str:
     mem = f"{r['gpu_bytes_per_marker']:.0f}" if r["gpu_bytes_per_marker"] is not None else "-"
     text = (f"{r['case']:<18} {r['markers']:>9} markers {r['replicas']:>3} repl  {r['ms_per_step']:8.2f} ms/step  "
             f"{r['marker_evaluations_per_s']:.3e} marker-evals/s  {mem:>4} B/marker  {r['device_name']}  "
-            f"reach {r.get('reach', '?')}")
+            f"reach {r.get('reach', '?')}{'  captured' if r.get('captured_steps') else ''}")
     if "simulated_seconds_per_gpu_hour" in r:
         text += (f"\n{'':<18} {r['simulated_seconds_per_gpu_hour']:.3g} simulated s per GPU-hour; "
                  f"{PAPER_RUNS} runs of {PAPER_END_TIME:g} s: {r['paper_ensemble_gpu_hours']:.0f} GPU-hours")
@@ -188,12 +189,13 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=0, help="timed steps per case (default: about 2e8 marker-steps)")
     parser.add_argument("--out", default=None, help="JSON file for the results")
     parser.add_argument("--reach", type=int, default=None, help="neighbour cells per search radius (default: the solver's)")
+    parser.add_argument("--no-capture", action="store_true", help="launch every step (default: captured on CUDA)")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
     if args.case:  # child process: one case, JSON on the last line of stdout
         case, steps = args.case.rsplit("@", 1)
-        print(json.dumps(run_case(case, int(steps), args.device, args.reach)))
+        print(json.dumps(run_case(case, int(steps), args.device, args.reach, False if args.no_capture else None)))
         return 0
 
     results = []
@@ -203,6 +205,7 @@ def main(argv=None) -> int:
         steps = args.steps or max(10, min(500, round(2e8 / (size * replicas))))
         cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{case}@{steps}"]
         cmd += ["--reach", str(args.reach)] if args.reach else []
+        cmd += ["--no-capture"] if args.no_capture else []
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             print(done.stderr[-3000:], file=sys.stderr)

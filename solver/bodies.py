@@ -211,20 +211,21 @@ class BodySystem:
         for name, copy in self.start_state.items():
             wp.copy(copy, getattr(self, name))
 
-    def advance(self, dt: float, active: wp.array) -> None:
-        """One stage of dt [s] from the step's start for the bodies of the replicas ``active`` marks."""
+    def advance(self, time_step: wp.array, fraction: float, active: wp.array) -> None:
+        """One stage of ``fraction`` of the time step time_step[0] [s] from the step's start, for
+        the bodies of the replicas ``active`` marks."""
         s = self.start_state
         wp.launch(bk.advance_bodies, dim=self.count, device=self.device, inputs=[
             self.params, self.replica, active, self.motion, self.planar, self.mass, self.inertia, self.drive_force,
             self.force, self.torque, self.lub_force,
-            s["position"], s["wraps"], s["velocity"], s["orientation"], s["omega"], dt,
+            s["position"], s["wraps"], s["velocity"], s["orientation"], s["omega"], time_step, fraction,
             self.position, self.wraps, self.velocity, self.orientation, self.omega, self.accel, self.alpha])
 
-    def accumulate_impulse(self, dt: float) -> None:
-        """Adds the step of dt [s] just taken to the impulses since the last sample."""
+    def accumulate_impulse(self, time_step: wp.array) -> None:
+        """Adds the step of time_step[0] [s] just taken to the impulses since the last sample (the
+        caller adds it to ``impulse_time``)."""
         wp.launch(bk.accumulate_impulse, dim=self.count, device=self.device, inputs=[
-            self.force, self.lub_force, self.drive_force, self.torque, dt, self.impulse, self.angular_impulse])
-        self.impulse_time += dt
+            self.force, self.lub_force, self.drive_force, self.torque, time_step, self.impulse, self.angular_impulse])
 
     def reset_impulse(self) -> None:
         """Starts the next sample interval's impulses from zero."""

@@ -6,10 +6,19 @@ together within each stage: BCE markers are placed from the bodies' state, the f
 the bodies' loads are computed from the same markers, then both advance. Markers are re-binned and
 sorted by cell once per step; cells carry a margin over the kernel support so the midpoint
 evaluation may use the same bins (and BCE markers may be binned half a step behind).
+
+On a GPU the launches of a whole step are captured once into a CUDA graph and replayed: a step
+of a small run is otherwise bound by the host's launch overhead (40 to 60 launches), not by the
+GPU. The time step lives in a device array, so one graph serves every time step; there are two
+graphs, a step with the density re-initialisation and one without. The graphs replay the same
+kernels with the same arguments, so a captured run is the uncaptured one to the bit. Warp's
+capture on a CPU (1.19-1.20) misplaces strided views such as the packed records' parts, so
+steps are captured on CUDA devices only.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import warp as wp
 
 from .bodies import BodySystem, empty_body_geometry
@@ -24,11 +33,13 @@ EVALUATIONS_PER_STEP = 2
 class Integrator:
     """Launches the kernels of one step on ``markers`` binned by ``cells``, with ``bodies`` if any.
 
-    active: per replica, 1 while it runs, 0 once it failed (its markers and bodies then stay put).
+    active: per replica, 1 while it runs, 0 once it failed (its markers and bodies then stay put);
+    capture: replay each step from a captured graph (module docstring; default: on CUDA devices).
+    time_step: the step's dt on the device [s], set by ``step``.
     """
 
     def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, walls, device,
-                 active: wp.array, bodies: BodySystem | None = None):
+                 active: wp.array, bodies: BodySystem | None = None, capture: bool | None = None):
         self.m = markers
         self.active = active
         self.cells = cells
@@ -37,6 +48,14 @@ class Integrator:
         self.device = device
         self.bodies = bodies
         self.body_geometry = bodies.geometry if bodies else empty_body_geometry(device)
+        cuda = wp.get_device(device).is_cuda
+        if capture and not cuda:
+            raise ValueError(f"capture_steps: steps are captured on CUDA devices only, not on {device} "
+                             f"(Warp's CPU capture misplaces strided views; solver.integrator)")
+        self.capture = cuda if capture is None else capture
+        self.time_step = wp.zeros(1, dtype=float, device=device)
+        self._time_step_value: float | None = None
+        self._graphs: dict[bool, object] = {}
 
     def _launch(self, kernel, inputs):
         wp.launch(kernel, dim=self.m.count, inputs=inputs, device=self.device)
@@ -65,19 +84,40 @@ class Integrator:
         self._launch(sph.shepard_density, [g, m.position_mass, m.replica, m.velocity_density, m.kind, p, rho_new])
         wp.copy(m.rho, rho_new)
 
-    def advance_stage(self, dt: float, last_stage: bool) -> None:
-        """The fluid's state dt [s] on from the step's start with the current rates; positions
-        wrapped into the box on the ``last_stage`` only (kernels.neighbours says why)."""
+    def advance_stage(self, fraction: float, last_stage: bool) -> None:
+        """The fluid's state ``fraction`` of the time step on from the step's start with the current
+        rates; positions wrapped into the box on the ``last_stage`` only (kernels.neighbours says why)."""
         m = self.m
         self._launch(sph.advance_fluid, [self.cells.grid, m.kind, m.replica, self.active, m.x0, m.v0, m.rho0, m.transport_velocity,
-                                         m.dv_dt, m.drho_dt, dt, int(last_stage), m.x, m.v, m.rho])
+                                         m.dv_dt, m.drho_dt, self.time_step, fraction, int(last_stage), m.x, m.v, m.rho])
 
     def sort(self) -> None:
         """Wraps the positions into the box, re-bins the markers and reorders every marker array by cell."""
         self.m.reorder(self.cells.build(self.m.x, self.m.replica))
 
+    def set_time_step(self, dt: float) -> None:
+        """Makes dt [s] the device's time step (copied only when it changes)."""
+        if dt != self._time_step_value:
+            self.time_step.assign(np.array([dt], dtype=np.float32))
+            self._time_step_value = dt
+
     def step(self, dt: float, reinitialise: bool) -> None:
         """Advances fluid and bodies by dt [s]; re-initialises the density first when asked."""
+        self.set_time_step(dt)
+        if not self.capture:
+            self._launch_step(reinitialise)
+        else:
+            if reinitialise not in self._graphs:
+                with wp.ScopedCapture(device=self.device) as captured:
+                    self._launch_step(reinitialise)
+                self._graphs[reinitialise] = captured.graph
+            wp.capture_launch(self._graphs[reinitialise])
+        if self.bodies:
+            self.bodies.impulse_time += dt
+
+    def _launch_step(self, reinitialise: bool) -> None:
+        """The launches of one step of time_step[0]: nothing here may depend on the host's state
+        beyond ``reinitialise``, since a captured graph replays them as they were launched."""
         m, bodies = self.m, self.bodies
         self.sort()  # BCE markers binned where the last stage placed them, half a step behind
         if bodies:
@@ -95,7 +135,7 @@ class Integrator:
             self.evaluate_rates()
             if bodies:
                 bodies.compute_loads(m, self.cells.grid, self.params)
-                bodies.advance(fraction * dt, self.active)
-            self.advance_stage(fraction * dt, last_stage=fraction == 1.0)
+                bodies.advance(self.time_step, fraction, self.active)
+            self.advance_stage(fraction, last_stage=fraction == 1.0)
         if bodies:
-            bodies.accumulate_impulse(dt)
+            bodies.accumulate_impulse(self.time_step)

@@ -123,10 +123,13 @@ class BatchedSimulation:
     same time step, the smallest their stability limits allow. A replica whose health check fails
     is frozen and reported; the others go on. ``run()`` returns, for each config in order, its
     dataset or the SimulationDiverged that ended it. neighbour_reach: neighbour cells per search
-    radius (a speed setting; results agree to round-off).
+    radius (a speed setting; results agree to round-off). capture_steps: replay each step from a
+    captured graph (solver.integrator; default: on CUDA devices, where it takes the host's launch
+    overhead out of small runs; the results are the same to the bit).
     """
 
-    def __init__(self, configs, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH):
+    def __init__(self, configs, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH,
+                 capture_steps: bool | None = None):
         configs = list(configs)
         if not configs:
             raise ValueError("BatchedSimulation: needs at least one config")
@@ -155,7 +158,7 @@ class BatchedSimulation:
         self.active = wp.ones(len(configs), dtype=wp.int32, device=self.device)
         self.failures: list[SimulationDiverged | None] = [None] * len(configs)
         self.integrator = Integrator(self.markers, self.cells, sph_params(self.config), walls, self.device,
-                                     self.active, self.bodies)
+                                     self.active, self.bodies, capture=capture_steps)
         if self.bodies:
             self.bodies.place_markers(self.markers, self.cells.grid)
         self._stats = wp.zeros((len(configs), 5), dtype=float, device=self.device)
@@ -422,11 +425,13 @@ class Simulation(BatchedSimulation):
 
     ``run()`` advances to ``config.time.end_time`` and returns the sampled observables; a broken
     state raises SimulationDiverged (from ``step`` at the health check that found it). The same
-    config on the CPU gives the same result every time. neighbour_reach: as for BatchedSimulation.
+    config on the CPU gives the same result every time. neighbour_reach, capture_steps: as for
+    BatchedSimulation.
     """
 
-    def __init__(self, config: SimulationConfig, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH):
-        super().__init__([config], device, neighbour_reach=neighbour_reach)
+    def __init__(self, config: SimulationConfig, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH,
+                 capture_steps: bool | None = None):
+        super().__init__([config], device, neighbour_reach=neighbour_reach, capture_steps=capture_steps)
         self.config = config
         self.fluid_count = self.replica_fluid_counts[0]
         self.boundary_count = self.marker_count - self.fluid_count

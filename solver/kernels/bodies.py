@@ -163,7 +163,8 @@ def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), a
                    drive_force: wp.array(dtype=wp.vec3), force: wp.array(dtype=wp.vec3),
                    torque: wp.array(dtype=wp.vec3), lub_force: wp.array(dtype=wp.vec3),
                    x0: wp.array(dtype=wp.vec3), wraps0: wp.array(dtype=wp.vec3i), v0: wp.array(dtype=wp.vec3),
-                   q0: wp.array(dtype=wp.quat), w0: wp.array(dtype=wp.vec3), dt: float,
+                   q0: wp.array(dtype=wp.quat), w0: wp.array(dtype=wp.vec3),
+                   time_step: wp.array(dtype=float), fraction: float,
                    x: wp.array(dtype=wp.vec3), wraps: wp.array(dtype=wp.vec3i), v: wp.array(dtype=wp.vec3),
                    q: wp.array(dtype=wp.quat), w: wp.array(dtype=wp.vec3),
                    accel: wp.array(dtype=wp.vec3), alpha: wp.array(dtype=wp.vec3)):
@@ -177,11 +178,14 @@ def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), a
     the flow only, and the lateral force it feels is the lift at its position), with w = 0 too in
     "lateral_held_no_rotation"; planar bodies (cylinders) keep V_z = 0 and rotate about z only.
     Centres are wrapped into the periodic box, the wraps counted so the travel can be unwrapped.
-    The bodies of a replica that is no longer active (it failed) stay as they are.
+    The stage spans ``fraction`` of the time step time_step[0] [s] (on the device, so that a
+    captured step serves every time step). The bodies of a replica that is no longer active (it
+    failed) stay as they are.
     """
     k = wp.tid()
     if active[body_replica[k]] == 0:
         return
+    dt = fraction * time_step[0]
     mode = motion[k]
     if mode == MOTION_FIXED:
         x[k] = x0[k]
@@ -232,10 +236,12 @@ def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), a
 
 @wp.kernel
 def accumulate_impulse(force: wp.array(dtype=wp.vec3), lub_force: wp.array(dtype=wp.vec3),
-                       drive_force: wp.array(dtype=wp.vec3), torque: wp.array(dtype=wp.vec3), dt: float,
-                       impulse: wp.array(dtype=wp.vec3), angular_impulse: wp.array(dtype=wp.vec3)):
+                       drive_force: wp.array(dtype=wp.vec3), torque: wp.array(dtype=wp.vec3),
+                       time_step: wp.array(dtype=float), impulse: wp.array(dtype=wp.vec3), angular_impulse: wp.array(dtype=wp.vec3)):
     """Adds one step's impulse, dt F and dt T with the loads of the step's last (midpoint) stage,
-    the loads that advanced the body over the step, to each body's running sums [N s], [N m s]."""
+    the loads that advanced the body over the step, to each body's running sums [N s], [N m s];
+    dt = time_step[0] [s]."""
     k = wp.tid()
+    dt = time_step[0]
     impulse[k] = impulse[k] + (force[k] + lub_force[k] + drive_force[k]) * dt
     angular_impulse[k] = angular_impulse[k] + torque[k] * dt

@@ -343,9 +343,11 @@ def advance_fluid(grid: CellGrid, kind: wp.array(dtype=wp.int32), replica: wp.ar
                   active: wp.array(dtype=wp.int32), x0: wp.array(dtype=wp.vec3),
                   v0: wp.array(dtype=wp.vec3), rho0: wp.array(dtype=float),
                   transport_velocity: wp.array(dtype=wp.vec3), dv_dt: wp.array(dtype=wp.vec3),
-                  drho_dt: wp.array(dtype=float), dt: float, wrap: int,
+                  drho_dt: wp.array(dtype=float), time_step: wp.array(dtype=float), fraction: float, wrap: int,
                   x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float)):
-    """One explicit stage from the step's start state: y = y0 + dt * rate (Eq. 8 with XSPH velocities).
+    """One explicit stage from the step's start state: y = y0 + dt * rate (Eq. 8 with XSPH velocities),
+    dt = fraction * time_step[0] [s] (the time step on the device, so that a captured step serves
+    every time step).
 
     Wall markers translate with their prescribed velocity (a sliding wall slides). Positions are
     wrapped into the box only if ``wrap`` is 1 (the step's last stage): at the midpoint a marker
@@ -355,6 +357,7 @@ def advance_fluid(grid: CellGrid, kind: wp.array(dtype=wp.int32), replica: wp.ar
     i = wp.tid()
     if active[replica[i]] == 0:
         return
+    dt = fraction * time_step[0]
     if kind[i] == WALL:
         x[i] = _moved(grid, x0[i] + v[i] * dt, wrap)
     if kind[i] != FLUID:

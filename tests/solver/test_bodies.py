@@ -35,10 +35,11 @@ def test_torque_free_body_conserves_energy_and_angular_momentum(device):
     e0, l0 = invariants()
     q_start = b.orientation.numpy()[0].copy()
     dt = 2e-4
+    sim.integrator.set_time_step(dt)
     for _ in range(5000):  # t = 1 s, |w| = 50 rad/s: about 8 turns of the spin
         b.save_start()
-        b.advance(0.5 * dt, sim.active)
-        b.advance(dt, sim.active)
+        b.advance(sim.integrator.time_step, 0.5, sim.active)
+        b.advance(sim.integrator.time_step, 1.0, sim.active)
     e1, l1 = invariants()
     assert e1 == pytest.approx(e0, rel=1e-4)
     np.testing.assert_allclose(l1, l0, rtol=0, atol=1e-4 * np.linalg.norm(l0))

@@ -169,7 +169,8 @@ def test_midpoint_rates_across_periodic_faces_match_all_pairs(device):
     dt = 1e-4
     shift = np.array([0.04, 0.0, -0.03]) * config.kernel_support
     m.transport_velocity.assign(np.tile(shift / dt, (sim.marker_count, 1)).astype(np.float32))
-    integrator.advance_stage(dt, last_stage=False)
+    integrator.set_time_step(dt)
+    integrator.advance_stage(1.0, last_stage=False)
     x = m.x.numpy()
     assert ((x[:, 0] >= size[0]) | (x[:, 2] < 0)).sum() > 100, "markers must have crossed the faces"
     integrator.evaluate_rates()
