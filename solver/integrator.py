@@ -56,6 +56,7 @@ class Integrator:
         self.time_step = wp.zeros(1, dtype=float, device=device)
         self._time_step_value: float | None = None
         self._graphs: dict[bool, object] = {}
+        self._launched: set[bool] = set()
 
     def _launch(self, kernel, inputs):
         wp.launch(kernel, dim=self.m.count, inputs=inputs, device=self.device)
@@ -102,16 +103,23 @@ class Integrator:
             self._time_step_value = dt
 
     def step(self, dt: float, reinitialise: bool) -> None:
-        """Advances fluid and bodies by dt [s]; re-initialises the density first when asked."""
+        """Advances fluid and bodies by dt [s]; re-initialises the density first when asked.
+
+        With capture, the first step of each kind is launched (it compiles and loads what the
+        step needs, which a capture may not do), the second captured, and the rest replayed.
+        """
         self.set_time_step(dt)
-        if not self.capture:
-            self._launch_step(reinitialise)
+        graph = self._graphs.get(reinitialise)
+        if graph is not None:
+            wp.capture_launch(graph)
+        elif self.capture and reinitialise in self._launched:
+            with wp.ScopedCapture(device=self.device) as captured:
+                self._launch_step(reinitialise)
+            self._graphs[reinitialise] = captured.graph
+            wp.capture_launch(captured.graph)
         else:
-            if reinitialise not in self._graphs:
-                with wp.ScopedCapture(device=self.device) as captured:
-                    self._launch_step(reinitialise)
-                self._graphs[reinitialise] = captured.graph
-            wp.capture_launch(self._graphs[reinitialise])
+            self._launch_step(reinitialise)
+            self._launched.add(reinitialise)
         if self.bodies:
             self.bodies.impulse_time += dt
 
