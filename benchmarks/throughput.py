@@ -126,9 +126,9 @@ def phases(sim, repeats: int = 20) -> dict:
     return out
 
 
-def run_case(case: str, steps: int, device: str, reach: int | None = None, capture: bool | None = None) -> dict:
+def run_case(case: str, steps: int, device: str, reach: int | None = None, capture: bool = False) -> dict:
     """Times ``steps`` steps of ``case``; reach: neighbour cells per search radius (default the
-    solver's); capture: steps replayed from captured graphs (default the solver's: on CUDA)."""
+    solver's); capture: steps replayed from captured CUDA graphs (solver.integrator)."""
     import warp as wp
 
     from solver import BatchedSimulation
@@ -189,13 +189,13 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=0, help="timed steps per case (default: about 2e8 marker-steps)")
     parser.add_argument("--out", default=None, help="JSON file for the results")
     parser.add_argument("--reach", type=int, default=None, help="neighbour cells per search radius (default: the solver's)")
-    parser.add_argument("--no-capture", action="store_true", help="launch every step (default: captured on CUDA)")
+    parser.add_argument("--capture", action="store_true", help="replay steps from captured CUDA graphs")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
     if args.case:  # child process: one case, JSON on the last line of stdout
         case, steps = args.case.rsplit("@", 1)
-        print(json.dumps(run_case(case, int(steps), args.device, args.reach, False if args.no_capture else None)))
+        print(json.dumps(run_case(case, int(steps), args.device, args.reach, args.capture)))
         return 0
 
     results = []
@@ -205,7 +205,7 @@ def main(argv=None) -> int:
         steps = args.steps or max(10, min(500, round(2e8 / (size * replicas))))
         cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{case}@{steps}"]
         cmd += ["--reach", str(args.reach)] if args.reach else []
-        cmd += ["--no-capture"] if args.no_capture else []
+        cmd += ["--capture"] if args.capture else []
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             print(done.stderr[-3000:], file=sys.stderr)

@@ -7,13 +7,15 @@ the bodies' loads are computed from the same markers, then both advance. Markers
 sorted by cell once per step; cells carry a margin over the kernel support so the midpoint
 evaluation may use the same bins (and BCE markers may be binned half a step behind).
 
-On a GPU the launches of a whole step are captured once into a CUDA graph and replayed: a step
-of a small run is otherwise bound by the host's launch overhead (40 to 60 launches), not by the
-GPU. The time step lives in a device array, so one graph serves every time step; there are two
-graphs, a step with the density re-initialisation and one without. The graphs replay the same
-kernels with the same arguments, so a captured run is the uncaptured one to the bit. Warp's
-capture on a CPU (1.19-1.20) misplaces strided views such as the packed records' parts, so
-steps are captured on CUDA devices only.
+On a GPU, with ``capture``, the launches of a whole step are captured once into a CUDA graph and
+replayed: a step of a small run is otherwise bound by the host's launch overhead (40 to 60
+launches), not by the GPU. The time step lives in a device array, so one graph serves every time
+step; there are two graphs, a step with the density re-initialisation and one without. The
+graphs replay the same kernels with the same arguments, so a captured run should be the
+launched one to the bit; that and its speed are still to be measured on a GPU
+(benchmarks/gpu_step_capture_session.sh, tests/solver/test_integrator.py), so capture is off
+by default. Warp's capture on a CPU (1.19-1.20) misplaces strided views such as the packed
+records' parts, so steps are captured on CUDA devices only.
 """
 
 from __future__ import annotations
@@ -34,12 +36,12 @@ class Integrator:
     """Launches the kernels of one step on ``markers`` binned by ``cells``, with ``bodies`` if any.
 
     active: per replica, 1 while it runs, 0 once it failed (its markers and bodies then stay put);
-    capture: replay each step from a captured graph (module docstring; default: on CUDA devices).
+    capture: replay each step from a captured graph (CUDA devices only; module docstring).
     time_step: the step's dt on the device [s], set by ``step``.
     """
 
     def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, walls, device,
-                 active: wp.array, bodies: BodySystem | None = None, capture: bool | None = None):
+                 active: wp.array, bodies: BodySystem | None = None, capture: bool = False):
         self.m = markers
         self.active = active
         self.cells = cells
@@ -48,11 +50,10 @@ class Integrator:
         self.device = device
         self.bodies = bodies
         self.body_geometry = bodies.geometry if bodies else empty_body_geometry(device)
-        cuda = wp.get_device(device).is_cuda
-        if capture and not cuda:
+        if capture and not wp.get_device(device).is_cuda:
             raise ValueError(f"capture_steps: steps are captured on CUDA devices only, not on {device} "
                              f"(Warp's CPU capture misplaces strided views; solver.integrator)")
-        self.capture = cuda if capture is None else capture
+        self.capture = capture
         self.time_step = wp.zeros(1, dtype=float, device=device)
         self._time_step_value: float | None = None
         self._graphs: dict[bool, object] = {}

@@ -124,12 +124,12 @@ class BatchedSimulation:
     is frozen and reported; the others go on. ``run()`` returns, for each config in order, its
     dataset or the SimulationDiverged that ended it. neighbour_reach: neighbour cells per search
     radius (a speed setting; results agree to round-off). capture_steps: replay each step from a
-    captured graph (solver.integrator; default: on CUDA devices, where it takes the host's launch
-    overhead out of small runs; the results are the same to the bit).
+    captured CUDA graph (solver.integrator: it takes the host's launch overhead out of small runs;
+    off by default until measured on a GPU).
     """
 
     def __init__(self, configs, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH,
-                 capture_steps: bool | None = None):
+                 capture_steps: bool = False):
         configs = list(configs)
         if not configs:
             raise ValueError("BatchedSimulation: needs at least one config")
@@ -430,7 +430,7 @@ class Simulation(BatchedSimulation):
     """
 
     def __init__(self, config: SimulationConfig, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH,
-                 capture_steps: bool | None = None):
+                 capture_steps: bool = False):
         super().__init__([config], device, neighbour_reach=neighbour_reach, capture_steps=capture_steps)
         self.config = config
         self.fluid_count = self.replica_fluid_counts[0]
