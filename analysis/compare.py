@@ -8,6 +8,12 @@ the unmatched rows are reported with the reason.
 
 - Equilibrium: the nearest simulated annulus against the reference value: difference (simulated
   minus reference) with the band shifted likewise, and whether the reference lies in the band.
+- Trajectory: a body released within ``RELEASE_TOLERANCE`` of a reference trajectory's first
+  point (in a channel also of its mirror image 1 - y/w, compared mirrored) against that
+  trajectory at the reference's points that the run reached, interpolated linearly along the
+  reference's abscissa (t*, or the axial travel x/R or x/w): the RMS and largest difference
+  (simulated minus reference) and the difference at the last point reached, also relative to the
+  reference value there (the plateau, where the run reached it).
 - Distribution: total variation distance TV = 1/2 sum_i |p_i - q_i| between the bin probabilities
   p_i (simulation) and q_i (reference interpolated at the bin centres), both weighted by the bins'
   cross-section fractions and renormalised over the bins the reference covers; 0 for equal
@@ -29,6 +35,9 @@ from .equilibrium import Equilibrium
 from .reference import CONDITION_NAMES, Reference, lift_zero_crossing
 
 MATCH_TOLERANCE = 0.1
+#: Largest distance in r/R or y/w between a body's release and a reference trajectory's first point
+#: for the two to be compared.
+RELEASE_TOLERANCE = 0.01
 LATERAL_COLUMN = {"pipe": "r_over_R", "channel": "y_over_w", "duct": "y_over_w"}
 
 
@@ -112,6 +121,102 @@ class DistributionComparison:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+@dataclass(frozen=True)
+class TrajectoryComparison:
+    """One body's trajectory set against a reference trajectory from the same release (simulated minus
+    reference at the reference's points the run reached, along ``abscissa``)."""
+
+    reference: str
+    label: str
+    source: str
+    figure_or_table: str
+    run_id: str
+    body: int
+    mirrored: bool
+    release: float
+    abscissa: str
+    reached: float
+    covered: float
+    points: int
+    rms_difference: float
+    max_difference: float
+    last_abscissa: float
+    last_reference: float
+    last_difference: float
+    last_relative_difference: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _abscissa(ds: xr.Dataset, name: str, like: xr.DataArray) -> np.ndarray:
+    """Each body's t* or axial travel over R (or w) per sample, as a (run, body, time) array."""
+    if name == "t_star":
+        values = dimensionless.dimensionless_time(ds).broadcast_like(like)
+    else:
+        values = dimensionless.dimensionless_travel(ds)
+    return values.transpose("run", "body", "time").values
+
+
+def compare_trajectory(ds: xr.Dataset, reference: Reference) -> tuple[list[TrajectoryComparison], list[dict]]:
+    """Each free body of a collection (dims run, body, time) released at the start of one of the
+    reference's trajectories against it (module docstring), and the trajectories no body was compared with.
+
+    A trajectory applies to a run when its first row's conditions hold for that run (``matches``).
+    """
+    if reference.kind != "trajectory":
+        raise ValueError(f"{reference.path}: compare_trajectory needs a trajectory data set")
+    kind = dimensionless.domain_kind(ds)
+    column = LATERAL_COLUMN.get(kind)
+    if reference.lateral != column:
+        return [], [{"reference": reference.name, "label": "", "reason": f"it gives {reference.lateral}, the runs {column}"}]
+    travel_column = "travel_over_R" if kind == "pipe" else "travel_over_w"
+    name = next(c for c in ("t_star", "travel_over_R", "travel_over_w") if c in reference.table.columns)
+    if name not in ("t_star", travel_column):
+        return [], [{"reference": reference.name, "label": "",
+                     "reason": f"its abscissa {name} does not apply to a {kind} (travel is {travel_column})"}]
+    lateral_da = dimensionless.lateral_position(ds)
+    lateral = lateral_da.transpose("run", "body", "time").values
+    along = _abscissa(ds, name, lateral_da)
+    run_ids = ds["run_id"].values if "run_id" in ds.variables else np.arange(ds.sizes["run"]).astype(str)
+    compared, unmatched = [], []
+    for label, curve in reference.table.groupby("label"):
+        curve = curve.sort_values(name)
+        x_ref, y_ref = curve[name].to_numpy(), curve[column].to_numpy()
+        first = curve.iloc[0].to_dict()
+        found = 0
+        for r, b in np.argwhere(np.isfinite(lateral).any(axis=-1)):
+            if not matches(first, run_conditions(ds.isel(run=[r])))[0]:
+                continue
+            ok = np.isfinite(lateral[r, b]) & np.isfinite(along[r, b])
+            y, x = lateral[r, b][ok], along[r, b][ok]
+            mirrored = kind != "pipe" and abs((1.0 - y[0]) - y_ref[0]) < abs(y[0] - y_ref[0])
+            if mirrored:
+                y = 1.0 - y
+            if abs(y[0] - y_ref[0]) > RELEASE_TOLERANCE or len(x) < 2 or np.any(np.diff(x) < 0):
+                continue
+            inside = x_ref <= x[-1]
+            if not inside.any():
+                continue
+            difference = np.interp(x_ref[inside], x, y) - y_ref[inside]
+            last = int(np.flatnonzero(inside)[-1])
+            span = x_ref[-1] - x_ref[0]
+            compared.append(TrajectoryComparison(
+                reference=reference.name, label=label, source=first["source"], figure_or_table=first["figure_or_table"],
+                run_id=str(run_ids[r]), body=int(b), mirrored=bool(mirrored), release=float(y[0]), abscissa=name,
+                reached=float(x[-1]), covered=float(min(1.0, (x[-1] - x_ref[0]) / span)) if span > 0 else 1.0,
+                points=int(inside.sum()), rms_difference=float(np.sqrt(np.mean(difference**2))),
+                max_difference=float(difference[np.argmax(np.abs(difference))]), last_abscissa=float(x_ref[last]),
+                last_reference=float(y_ref[last]), last_difference=float(difference[-1]),
+                last_relative_difference=float(difference[-1] / y_ref[last])))
+            found += 1
+        if not found:
+            unmatched.append({"reference": reference.name, "label": label,
+                              "reason": f"no free body released within {RELEASE_TOLERANCE:g} of {y_ref[0]:g} "
+                                        f"under its conditions"})
+    return compared, unmatched
 
 
 def _rows(reference: Reference) -> list[dict]:

@@ -186,6 +186,21 @@ def _comparison_section(metrics: dict) -> str:
         parts.append("<h3>Inner annulus</h3>" + _table(["runs", "reference", "source", "figure/table", "Re",
                                                         "onset Re", "expected", "found", "agrees"], rows,
                                                        numeric={4, 5}))
+    trajectories = comparisons.get("trajectory", [])
+    if trajectories:
+        rows = [[c["run_id"], c["body"], _named(c), sources.cite(c["source"]), c["figure_or_table"], c["release"],
+                 _yes_no(c["mirrored"]), c["reached"], c["covered"], c["points"], c["rms_difference"],
+                 c["max_difference"], c["last_abscissa"], c["last_reference"], c["last_difference"],
+                 c["last_relative_difference"]]
+                for c in trajectories]
+        axis = trajectories[0]["abscissa"]
+        parts.append(f"<h3>Trajectories</h3><p>Each body released at a reference trajectory's start against that "
+                     f"trajectory at the reference's points the run reached along {html.escape(axis)} (simulated "
+                     "minus reference; in a channel a body released at the mirror image is compared mirrored). "
+                     "Covered: the share of the reference's span the run reached.</p>" + _table(
+            ["run", "body", "reference", "source", "figure/table", "release", "mirrored", f"reached {axis}", "covered",
+             "points", "RMS difference", "largest difference", f"last {axis}", "reference there", "difference there",
+             "relative"], rows, numeric={5, 7, 8, 9, 10, 11, 12, 13, 14, 15}))
     for shown in comparisons["shown_in_figures"]:
         marks = ", ".join(sources.cite(source) for source in shown["sources"])
         parts.append(f"<p>{html.escape(shown['reference'])} {marks} is drawn in the {html.escape(shown['where'])}.</p>")
@@ -195,7 +210,8 @@ def _comparison_section(metrics: dict) -> str:
         items = "".join(f"<li>{html.escape(ref)}: {html.escape(reason)}</li>" for ref, reason in reasons)
         parts.append(f'<h3>Not compared</h3><p class="muted">Reference rows whose conditions the runs do not meet:</p>'
                      f'<ul class="muted">{items}</ul>')
-    if not (comparisons["equilibrium"] or comparisons["distribution"] or applied or comparisons["shown_in_figures"]):
+    if not (comparisons["equilibrium"] or comparisons["distribution"] or applied or trajectories
+            or comparisons["shown_in_figures"]):
         parts.insert(1, '<p class="muted">No reference data set applies to these runs.</p>')
     return "".join(parts)
 

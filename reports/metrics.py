@@ -175,7 +175,7 @@ def velocity_summary(results: Results) -> dict:
 def _compare(results: Results) -> dict:
     """Comparisons with every reference data set, each keeping its source."""
     kind = dimensionless.domain_kind(results.collection)
-    equilibrium_rows, distribution_rows, inner_rows, unmatched, shown = [], [], [], [], []
+    equilibrium_rows, distribution_rows, inner_rows, trajectory_rows, unmatched, shown = [], [], [], [], [], []
     targets = results.groups or [("all runs", results.overall, analysis.run_conditions(results.collection))]
     conditions = {value: c for value, _, c in targets}
     for reference in results.references:
@@ -194,8 +194,11 @@ def _compare(results: Results) -> dict:
             inner_rows += analysis.compare_inner_annulus(targets, reference)
         elif reference.kind == "trajectory":
             shown.append({"reference": reference.name, "sources": reference.sources(), "where": "trajectories figure"})
+            compared, missed = analysis.compare_trajectory(analysis.without_held_bodies(results.collection), reference)
+            trajectory_rows += [c.to_dict() for c in compared]
+            unmatched += missed
     return {"equilibrium": equilibrium_rows, "distribution": distribution_rows, "inner_annulus": inner_rows,
-            "shown_in_figures": shown, "unmatched": unmatched}
+            "trajectory": trajectory_rows, "shown_in_figures": shown, "unmatched": unmatched}
 
 
 def analyse(collection: xr.Dataset, settings: AnalysisSettings, references: list[Reference]) -> Results:

@@ -108,3 +108,71 @@ def test_inner_annulus_check():
     applied = [(c["group"], c["label"], c["agrees"]) for c in checks if c["applies"]]
     assert applied == [(800.0, "Matas et al. 2004 (experiment)", True), (800.0, "Pazouki & Negrut (LL SPH)", True),
                        (300.0, "Matas et al. 2004 (experiment)", True), (300.0, "Pazouki & Negrut (LL SPH)", True)]
+
+
+def _pan_glowinski():
+    reference = load_reference("pan_glowinski_2002_cylinder_trajectory")
+    table = reference.table.sort_values("travel_over_w")
+    return reference, table["travel_over_w"].to_numpy(), table["y_over_w"].to_numpy()
+
+
+def _cylinder_campaign(tmp_path, releases):
+    """Cylinders (a/w = 0.125, channel Re 102.24) in a channel of w = 2 mm, one a run: ``releases`` maps a y/w
+    offset function of travel x/w and a travel reached to each run."""
+    from analysis import collect
+
+    from .synthetic import run_dataset, write_campaign
+
+    width = 2e-3
+    runs = []
+    for i, (path, reached) in enumerate(releases):
+        along = np.linspace(0.0, reached, 120)
+        runs.append({"dataset": run_dataset(np.linspace(0.0, 1.0, 120), path(along)[:, None],
+                                            (along * width)[:, None], domain="channel", width=width,
+                                            body_radius=0.125 * width, reynolds=102.24, shapes="cylinder",
+                                            motions="free", seed=i),
+                     "parameters": {"placement.lateral_position": float(path(along[:1])[0])}})
+    return collect(write_campaign(tmp_path, runs, parameters=["placement.lateral_position"]))
+
+
+def test_trajectory_on_the_reference_differs_by_nothing_and_a_shifted_one_by_its_shift(tmp_path):
+    """A cylinder that follows Pan & Glowinski's digitised path exactly compares with differences of
+    0 over the whole curve; one released 0.005 higher that keeps the offset differs by +0.005 at
+    every point (+1.8% of the plateau 0.2723 at the end); one released from the mirror image 0.6
+    is compared mirrored; one released at 0.16 is not compared with it."""
+    from analysis import compare_trajectory
+
+    reference, x_ref, y_ref = _pan_glowinski()
+    on_path = lambda x: np.interp(x, x_ref, y_ref)  # noqa: E731
+    ds = _cylinder_campaign(tmp_path, [(on_path, x_ref[-1]), (lambda x: on_path(x) + 0.005, x_ref[-1]),
+                                       (lambda x: 1.0 - on_path(x), x_ref[-1]), (lambda x: 0.16 + 0 * x, x_ref[-1])])
+    compared, unmatched = compare_trajectory(ds, reference)
+    assert not unmatched and len(compared) == 3
+    exact, shifted, mirrored = sorted(compared, key=lambda c: (c.mirrored, c.release))
+    assert not exact.mirrored and exact.covered == pytest.approx(1.0) and exact.points == len(x_ref)
+    assert exact.rms_difference < 1e-3 and abs(exact.last_difference) < 1e-3
+    assert shifted.rms_difference == pytest.approx(0.005, abs=5e-4)
+    assert shifted.last_difference == pytest.approx(0.005, abs=5e-4)
+    assert shifted.last_relative_difference == pytest.approx(0.005 / y_ref[-1], rel=0.1)
+    assert mirrored.mirrored and mirrored.release == pytest.approx(0.4) and mirrored.rms_difference < 1e-3
+
+
+def test_a_short_run_is_compared_only_as_far_as_it_went(tmp_path):
+    from analysis import compare_trajectory
+
+    reference, x_ref, y_ref = _pan_glowinski()
+    ds = _cylinder_campaign(tmp_path, [(lambda x: np.interp(x, x_ref, y_ref) - 0.005, x_ref[-1] / 2)])
+    [c], _ = compare_trajectory(ds, reference)
+    assert c.points == int((x_ref <= x_ref[-1] / 2).sum()) and c.covered == pytest.approx(0.5, abs=0.02)
+    assert c.last_abscissa <= x_ref[-1] / 2 and c.last_difference == pytest.approx(-0.005, abs=5e-4)
+
+
+def test_no_body_at_the_trajectory_start_or_the_wrong_domain_is_reported(tmp_path):
+    from analysis import compare_trajectory
+
+    reference, x_ref, _ = _pan_glowinski()
+    ds = _cylinder_campaign(tmp_path, [(lambda x: 0.16 + 0 * x, x_ref[-1])])
+    compared, [missed] = compare_trajectory(ds, reference)
+    assert not compared and "no free body released within 0.01 of 0.4" in missed["reason"]
+    pipe = ds.assign_attrs(domain_kind="pipe")
+    assert "it gives y_over_w, the runs r_over_R" in compare_trajectory(pipe, reference)[1][0]["reason"]

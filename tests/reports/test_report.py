@@ -86,6 +86,11 @@ def test_channel_report_compares_with_table_2(tmp_path):
     ll = sorted(c["simulated"] for c in rows if c["label"].startswith("Pazouki"))
     assert ll == [pytest.approx(0.2785, abs=2e-3), pytest.approx(0.7215, abs=2e-3)]
     assert metrics["comparisons"]["shown_in_figures"][0]["reference"] == "pan_glowinski_2002_cylinder_trajectory"
+    # of the twelve releases, only 0.3949 lies within 0.01 of Pan & Glowinski's start (0.4): that cylinder alone is
+    # compared with their trajectory, all the way along it (it travels further than the digitised 40 w)
+    [trajectory] = metrics["comparisons"]["trajectory"]
+    assert trajectory["release"] == pytest.approx(0.3949, abs=1e-4) and not trajectory["mirrored"]
+    assert trajectory["covered"] == 1.0 and "Trajectories</h3>" in page
     assert [s["kind"] for s in metrics["distributions"]["groups"][0]["sections"]] == ["time", "time"]
 
 
