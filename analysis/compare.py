@@ -32,6 +32,7 @@ import xarray as xr
 from . import bootstrap, dimensionless
 from .distributions import area_density
 from .equilibrium import Equilibrium
+from .lift import without_held_bodies
 from .reference import CONDITION_NAMES, Reference, lift_zero_crossing
 
 MATCH_TOLERANCE = 0.1
@@ -177,6 +178,7 @@ def compare_trajectory(ds: xr.Dataset, reference: Reference) -> tuple[list[Traje
     if name not in ("t_star", travel_column):
         return [], [{"reference": reference.name, "label": "",
                      "reason": f"its abscissa {name} does not apply to a {kind} (travel is {travel_column})"}]
+    ds = without_held_bodies(ds)
     lateral_da = dimensionless.lateral_position(ds)
     lateral = lateral_da.transpose("run", "body", "time").values
     along = _abscissa(ds, name, lateral_da)

@@ -194,7 +194,7 @@ def _compare(results: Results) -> dict:
             inner_rows += analysis.compare_inner_annulus(targets, reference)
         elif reference.kind == "trajectory":
             shown.append({"reference": reference.name, "sources": reference.sources(), "where": "trajectories figure"})
-            compared, missed = analysis.compare_trajectory(analysis.without_held_bodies(results.collection), reference)
+            compared, missed = analysis.compare_trajectory(results.collection, reference)
             trajectory_rows += [c.to_dict() for c in compared]
             unmatched += missed
     return {"equilibrium": equilibrium_rows, "distribution": distribution_rows, "inner_annulus": inner_rows,

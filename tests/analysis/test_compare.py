@@ -176,3 +176,18 @@ def test_no_body_at_the_trajectory_start_or_the_wrong_domain_is_reported(tmp_pat
     assert not compared and "no free body released within 0.01 of 0.4" in missed["reason"]
     pipe = ds.assign_attrs(domain_kind="pipe")
     assert "it gives y_over_w, the runs r_over_R" in compare_trajectory(pipe, reference)[1][0]["reason"]
+
+
+def test_a_held_body_at_the_trajectory_start_is_not_compared(tmp_path):
+    """A cylinder held at y/w = 0.4 keeps its position: it has no trajectory to compare."""
+    from analysis import collect, compare_trajectory
+
+    from .synthetic import held_run, write_campaign
+
+    reference, _, _ = _pan_glowinski()
+    ds = collect(write_campaign(tmp_path, [{"dataset": held_run(np.linspace(0, 1, 50), [0.4], np.zeros((50, 1)),
+                                                                 domain="channel", shapes="cylinder", depth=1e-3,
+                                                                 width=2e-3, body_radius=2.5e-4, reynolds=102.24),
+                                            "parameters": {}}]))
+    compared, [missed] = compare_trajectory(ds, reference)
+    assert not compared and "no free body" in missed["reason"]
