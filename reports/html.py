@@ -333,12 +333,14 @@ def render(metrics: dict, images: dict[str, bytes]) -> str:
         if "velocity_profile" in images:
             parts.append(_figure("velocity_profile", images["velocity_profile"]))
         if metrics["velocity_profile"]:
-            rows = [[group["value"], group["runs"], group["median_relative_l2_error"], group["max_relative_l2_error"]]
+            rows = [[group["value"], group["runs"], group["median_relative_l2_error"], group["max_relative_l2_error"],
+                     group["median_flow_rate_ratio"]]
                     for group in metrics["velocity_profile"]["groups"]]
-            parts.append("<p>Relative L2 difference from the analytic laminar profile at each run's last sample "
-                         "(per run in metrics.json).</p>"
-                         + _table([metrics["settings"]["parameter_used"] or "runs", "runs", "median", "max"], rows,
-                                  numeric={1, 2, 3}))
+            parts.append("<p>Relative L2 difference from the analytic laminar profile at each run's last sample, and "
+                         "the flow rate over the laminar one there (below 1 where bodies obstruct the flow the body "
+                         "force drives; per run in metrics.json).</p>"
+                         + _table([metrics["settings"]["parameter_used"] or "runs", "runs", "median L2", "max L2",
+                                   "median flow-rate ratio"], rows, numeric={1, 2, 3, 4}))
     if metrics.get("references"):
         rows = [[r["name"], r["kind"], "; ".join(r["sources"])] for r in metrics["references"]]
         parts.append("<h2>Reference data used</h2>" + _table(["data set", "kind", "sources"], rows)

@@ -123,9 +123,12 @@ def choose_parameter(collection: xr.Dataset, settings: AnalysisSettings) -> tupl
 
 
 def velocity_errors(collection: xr.Dataset) -> list[dict]:
-    """Per run, the relative L2 difference between the measured and analytic velocity profile at the last sample."""
+    """Per run at its last sample: the relative L2 difference between the measured and analytic velocity
+    profile, and the flow-rate ratio, the measured profile's flux over the analytic one's (bins weighted
+    by their radius in a pipe): below 1 where bodies obstruct the flow that the body force drives."""
     if "analytic_velocity_profile" not in collection.variables:
         return []
+    pipe = dimensionless.domain_kind(collection) == "pipe"
     errors = []
     for r in range(collection.sizes["run"]):
         run = collection.isel(run=r)
@@ -137,8 +140,11 @@ def velocity_errors(collection: xr.Dataset) -> list[dict]:
         ok = np.isfinite(measured[last]) & np.isfinite(exact[last])
         norm = math.sqrt(float(np.sum(exact[last][ok] ** 2)))
         error = math.sqrt(float(np.sum((measured[last][ok] - exact[last][ok]) ** 2))) / norm if norm > 0 else float("nan")
+        weight = run["profile_coordinate"].values[ok] if pipe else np.ones(int(ok.sum()))
+        flux = float(np.sum(weight * exact[last][ok]))
         errors.append({"run_id": str(run["run_id"].values), "time": float(collection["time"].values[last]),
-                       "relative_l2_error": error})
+                       "relative_l2_error": error,
+                       "flow_rate_ratio": float(np.sum(weight * measured[last][ok])) / flux if flux else float("nan")})
     return errors
 
 
@@ -161,14 +167,16 @@ def velocity_summary(results: Results) -> dict:
     """Per-run velocity-profile errors and, per group of runs, their median and maximum."""
     if not results.velocity_errors:
         return {}
-    by_run = {e["run_id"]: e["relative_l2_error"] for e in results.velocity_errors}
+    by_run = {e["run_id"]: e for e in results.velocity_errors}
     groups = []
     for value, runs in run_groups(results.collection, results.parameter):
-        errors = [by_run[i] for i in results.collection["run_id"].values[runs] if i in by_run]
-        finite = [e for e in errors if math.isfinite(e)]
-        groups.append({"value": value, "runs": len(errors),
+        found = [by_run[i] for i in results.collection["run_id"].values[runs] if i in by_run]
+        finite = [e["relative_l2_error"] for e in found if math.isfinite(e["relative_l2_error"])]
+        ratios = [e["flow_rate_ratio"] for e in found if math.isfinite(e["flow_rate_ratio"])]
+        groups.append({"value": value, "runs": len(found),
                        "median_relative_l2_error": float(np.median(finite)) if finite else float("nan"),
-                       "max_relative_l2_error": float(np.max(finite)) if finite else float("nan")})
+                       "max_relative_l2_error": float(np.max(finite)) if finite else float("nan"),
+                       "median_flow_rate_ratio": float(np.median(ratios)) if ratios else float("nan")})
     return {"runs": results.velocity_errors, "groups": groups}
 
 

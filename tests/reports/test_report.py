@@ -99,6 +99,7 @@ def test_fluid_only_report_shows_velocity_profiles(tmp_path):
     page, metrics = check_agreement(out, build_report(fluid_only(tmp_path), out), ["velocity_profile"])
     assert "distributions" not in metrics and "Radial distributions" not in page
     assert [round(e["relative_l2_error"], 2) for e in metrics["velocity_profile"]["runs"]] == [0.01, 0.01]
+    assert all(abs(e["flow_rate_ratio"] - 1) < 0.01 for e in metrics["velocity_profile"]["runs"])  # 1% noise, no body
     assert [g["value"] for g in metrics["velocity_profile"]["groups"]] == [5e-05, 1e-04]
 
 
@@ -198,3 +199,24 @@ def test_a_sweep_key_with_one_value_is_not_a_swept_parameter():
         ("base.length_in_body_radii", [])
     parameter, notes = choose_parameter(collection([0.16, 0.84, 0.16], [8.0, 16.0, 32.0]), AnalysisSettings())
     assert parameter is None and "several swept parameters" in notes[0]
+
+
+def test_flow_rate_ratio_weights_a_pipe_by_radius(tmp_path):
+    """A pipe run whose profile is the laminar one scaled by 0.9 has a flow-rate ratio of 0.9; with
+    only its innermost bin emptied of flow, 1 - r_0 u_0 / sum r_i u_i (the flux through annuli)."""
+    from analysis import collect
+
+    from reports.metrics import velocity_errors
+
+    from tests.analysis.synthetic import run_dataset, write_campaign
+
+    scaled = run_dataset(np.linspace(0, 1, 5), seed=1)
+    scaled["velocity_profile"] = 0.9 * scaled["analytic_velocity_profile"]
+    hollow = run_dataset(np.linspace(0, 1, 5), seed=2)
+    hollow["velocity_profile"] = hollow["analytic_velocity_profile"].copy()
+    hollow["velocity_profile"][:, 0] = 0.0
+    ds = collect(write_campaign(tmp_path, [{"dataset": scaled, "parameters": {}}, {"dataset": hollow, "parameters": {}}]))
+    first, second = velocity_errors(ds)
+    assert first["flow_rate_ratio"] == pytest.approx(0.9)
+    r, u = hollow["profile_coordinate"].values, hollow["analytic_velocity_profile"].values[-1]
+    assert second["flow_rate_ratio"] == pytest.approx(1 - r[0] * u[0] / np.sum(r * u))
