@@ -82,13 +82,22 @@ def matches(row, conditions: dict[str, float], *, tolerance: float = MATCH_TOLER
 
 
 @dataclass(frozen=True)
-class EquilibriumComparison:
-    """A simulated stable position set against one reference value."""
+class _Comparison:
+    """What every comparison names: the reference data set, its curve or row label, and where it comes from."""
 
     reference: str
     label: str
     source: str
     figure_or_table: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class EquilibriumComparison(_Comparison):
+    """A simulated stable position set against one reference value."""
+
     reference_value: float
     annulus: int
     simulated: float
@@ -101,18 +110,11 @@ class EquilibriumComparison:
     settled: bool = True
     not_settled_because: str = ""
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 @dataclass(frozen=True)
-class DistributionComparison:
+class DistributionComparison(_Comparison):
     """A simulated distribution at one section set against a reference curve (total variation distance)."""
 
-    reference: str
-    label: str
-    source: str
-    figure_or_table: str
     section_label: str
     normalisation: str
     distance: float
@@ -120,19 +122,12 @@ class DistributionComparison:
     high: float
     bins_used: int
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 @dataclass(frozen=True)
-class TrajectoryComparison:
+class TrajectoryComparison(_Comparison):
     """One body's trajectory set against a reference trajectory from the same release (simulated minus
     reference at the reference's points the run reached, along ``abscissa``)."""
 
-    reference: str
-    label: str
-    source: str
-    figure_or_table: str
     run_id: str
     body: int
     mirrored: bool
@@ -147,9 +142,6 @@ class TrajectoryComparison:
     last_reference: float
     last_difference: float
     last_relative_difference: float
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def _abscissa(ds: xr.Dataset, name: str, like: xr.DataArray) -> np.ndarray:
@@ -183,6 +175,7 @@ def compare_trajectory(ds: xr.Dataset, reference: Reference) -> tuple[list[Traje
     lateral = lateral_da.transpose("run", "body", "time").values
     along = _abscissa(ds, name, lateral_da)
     run_ids = ds["run_id"].values if "run_id" in ds.variables else np.arange(ds.sizes["run"]).astype(str)
+    conditions = [run_conditions(ds.isel(run=[r])) for r in range(ds.sizes["run"])]
     compared, unmatched = [], []
     for label, curve in reference.table.groupby("label"):
         curve = curve.sort_values(name)
@@ -190,7 +183,7 @@ def compare_trajectory(ds: xr.Dataset, reference: Reference) -> tuple[list[Traje
         first = curve.iloc[0].to_dict()
         found = 0
         for r, b in np.argwhere(np.isfinite(lateral).any(axis=-1)):
-            if not matches(first, run_conditions(ds.isel(run=[r])))[0]:
+            if not matches(first, conditions[r])[0]:
                 continue
             ok = np.isfinite(lateral[r, b]) & np.isfinite(along[r, b])
             y, x = lateral[r, b][ok], along[r, b][ok]
