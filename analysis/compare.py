@@ -144,6 +144,13 @@ class TrajectoryComparison(_Comparison):
     last_relative_difference: float
 
 
+def trajectory_abscissa(reference: Reference, domain_kind: str) -> str | None:
+    """The column a trajectory data set runs along for runs in ``domain_kind``: t*, or the travel over
+    that domain's lateral scale (x/R in a pipe, x/w in a channel); None if it gives the other travel."""
+    travel = "travel_over_R" if domain_kind == "pipe" else "travel_over_w"
+    return next((c for c in ("t_star", travel) if c in reference.table.columns), None)
+
+
 def _abscissa(ds: xr.Dataset, name: str, like: xr.DataArray) -> np.ndarray:
     """Each body's t* or axial travel over R (or w) per sample, as a (run, body, time) array."""
     if name == "t_star":
@@ -165,11 +172,11 @@ def compare_trajectory(ds: xr.Dataset, reference: Reference) -> tuple[list[Traje
     column = LATERAL_COLUMN.get(kind)
     if reference.lateral != column:
         return [], [{"reference": reference.name, "label": "", "reason": f"it gives {reference.lateral}, the runs {column}"}]
-    travel_column = "travel_over_R" if kind == "pipe" else "travel_over_w"
-    name = next(c for c in ("t_star", "travel_over_R", "travel_over_w") if c in reference.table.columns)
-    if name not in ("t_star", travel_column):
+    name = trajectory_abscissa(reference, kind)
+    if name is None:
+        given = next(c for c in ("travel_over_R", "travel_over_w") if c in reference.table.columns)
         return [], [{"reference": reference.name, "label": "",
-                     "reason": f"its abscissa {name} does not apply to a {kind} (travel is {travel_column})"}]
+                     "reason": f"its abscissa {given} does not apply to a {kind}"}]
     ds = without_held_bodies(ds)
     lateral_da = dimensionless.lateral_position(ds)
     lateral = lateral_da.transpose("run", "body", "time").values

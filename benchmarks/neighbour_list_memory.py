@@ -3,7 +3,7 @@
 Issue 6 asks for a neighbour list with a skin, reused across steps, if it wins. The solver stores
 no list: each pair loop tests the ~270 candidates of its cell stencil into 32-bit masks held in a
 register (solver.kernels.neighbours), and the whole solver holds 187 B/marker on the GPU
-(reports/benchmarks/throughput_h200_455cf29.json). A list of int32 neighbour indices, the form
+(SOLVER_MEMORY, reports/benchmarks/throughput_h200_455cf29.json). A list of int32 neighbour indices, the form
 GPU SPH codes keep when they reuse one, needs 4 B per neighbour within the support times (1 +
 skin): this script counts those neighbours in a case's initial markers (exactly, with a k-d tree
 over the periodic box; no solver, no GPU) and prints the list's bytes per marker, both the mean
@@ -29,8 +29,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 #: The memory target of issue 6 [B per marker], neighbour structures included.
 MEMORY_TARGET = 200.0
-#: The solver's GPU memory per marker at 455cf29, measured on an H200 (throughput_h200_455cf29.json).
-SOLVER_BYTES_PER_MARKER = 187.3
+#: The throughput benchmark whose GPU bytes per marker (Segre-Silberberg case) the list is added to.
+SOLVER_MEMORY = Path(__file__).resolve().parent.parent / "reports" / "benchmarks" / "throughput_h200_455cf29.json"
 #: Bytes per neighbour index (int32).
 INDEX_BYTES = 4
 
@@ -47,6 +47,12 @@ def neighbour_counts(positions: np.ndarray, origin: np.ndarray, extent: np.ndarr
     return tree.query_ball_point(shifted[sample], radius, return_length=True) - 1
 
 
+def solver_bytes_per_marker() -> float:
+    """The solver's GPU memory per marker [B], as SOLVER_MEMORY measured it on the Segre-Silberberg channel."""
+    results = json.loads(SOLVER_MEMORY.read_text())["results"]
+    return float(next(r["gpu_bytes_per_marker"] for r in results if r["case"] == "segre_silberberg"))
+
+
 def list_memory(config, skins, sample_size: int = 20000, seed: int = 0) -> dict:
     """The neighbour counts and list bytes per marker of ``config``'s initial markers for each skin
     (a fraction of the kernel support)."""
@@ -55,6 +61,7 @@ def list_memory(config, skins, sample_size: int = 20000, seed: int = 0) -> dict:
     markers = build_markers(config)
     rng = np.random.default_rng(seed)
     sample = rng.choice(markers.count, min(sample_size, markers.count), replace=False)
+    solver_bytes = solver_bytes_per_marker()
     rows = []
     for skin in skins:
         counts = neighbour_counts(markers.positions, markers.origin, markers.extent, np.asarray(markers.periodic),
@@ -63,7 +70,7 @@ def list_memory(config, skins, sample_size: int = 20000, seed: int = 0) -> dict:
         row_bytes = INDEX_BYTES * counts.max()
         rows.append(dict(skin=skin, neighbours_mean=float(counts.mean()), neighbours_max=int(counts.max()),
                          compact_list_bytes_per_marker=float(mean_bytes), row_list_bytes_per_marker=float(row_bytes),
-                         total_with_solver_bytes_per_marker=float(SOLVER_BYTES_PER_MARKER + mean_bytes)))
+                         total_with_solver_bytes_per_marker=float(solver_bytes + mean_bytes)))
     return dict(markers=int(markers.count), sampled=int(len(sample)), spacing_m=config.spacing,
                 kernel_support_m=config.kernel_support, skins=rows)
 
@@ -100,7 +107,7 @@ def main(argv=None) -> int:
         Path(args.out).write_text(json.dumps(dict(
             benchmark="neighbour_list_memory", measured=datetime.now(timezone.utc).isoformat(timespec="seconds"),
             script="benchmarks/neighbour_list_memory.py", memory_target_bytes_per_marker=MEMORY_TARGET,
-            solver_bytes_per_marker=SOLVER_BYTES_PER_MARKER, results=results), indent=2))
+            solver_bytes_per_marker=solver_bytes_per_marker(), results=results), indent=2))
     return 0
 
 

@@ -12,7 +12,7 @@ import io
 import numpy as np
 
 from analysis import dimensionless
-from analysis.compare import LATERAL_COLUMN, matches, run_conditions
+from analysis.compare import LATERAL_COLUMN, matches, run_conditions, trajectory_abscissa
 from analysis.lift import REPLICA_TOLERANCE, lift_case_keys, lift_cases
 from analysis.reference import lift_zero_crossing
 
@@ -113,7 +113,6 @@ def trajectories(results):
     ds = results.collection
     kind = dimensionless.domain_kind(ds)
     column = LATERAL_COLUMN.get(kind)
-    travel_column = "travel_over_R" if kind == "pipe" else "travel_over_w"
     groups = _shown_groups(run_groups(ds, results.parameter), 4)
     figure = _figure(7.0, 0.6 + 2.3 * len(groups))
     axes = np.atleast_2d(figure.subplots(len(groups), 2, sharey=True, sharex="col", squeeze=False))
@@ -140,10 +139,10 @@ def trajectories(results):
         for reference in results.references:
             if reference.kind != "trajectory" or reference.lateral != column:
                 continue
-            axis, x = ((time_axis, "t_star") if "t_star" in reference.table else
-                       (travel_axis, travel_column) if travel_column in reference.table else (None, None))
-            if axis is None or not matches(reference.table.iloc[0].to_dict(), run_conditions(group))[0]:
+            x = trajectory_abscissa(reference, kind)
+            if x is None or not matches(reference.table.iloc[0].to_dict(), run_conditions(group))[0]:
                 continue
+            axis = time_axis if x == "t_star" else travel_axis
             for label, curve in reference.table.groupby("label"):
                 axis.plot(curve[x], curve[column], ls="none", ms=3.5, mfc="none", label=label,
                           **_style_of(styles, label))

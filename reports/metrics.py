@@ -201,7 +201,12 @@ def _compare(results: Results) -> dict:
         elif reference.kind == "inner_annulus_onset":
             inner_rows += analysis.compare_inner_annulus(targets, reference)
         elif reference.kind == "trajectory":
-            shown.append({"reference": reference.name, "sources": reference.sources(), "where": "trajectories figure"})
+            first = reference.table.iloc[0].to_dict()
+            if ("trajectories" in results.figures and reference.lateral == analysis.compare.LATERAL_COLUMN.get(kind)
+                    and analysis.compare.trajectory_abscissa(reference, kind) is not None
+                    and any(analysis.compare.matches(first, c)[0] for _, _, c in targets)):
+                shown.append({"reference": reference.name, "sources": reference.sources(),
+                              "where": "trajectories figure"})
             compared, missed = analysis.compare_trajectory(results.collection, reference)
             trajectory_rows += [c.to_dict() for c in compared]
             unmatched += missed
