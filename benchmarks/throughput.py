@@ -2,7 +2,7 @@
 and the Segre-Silberberg channel of the paper's Table 3.
 
 A marker-evaluation is one marker's share of one rate (force) evaluation; a midpoint RK2 step
-holds two, and the rate counts the whole step: neighbour binning and sort, density
+holds two (an Adams-Bashforth step, ``--integrator adams_bashforth3``, one), and the rate counts the whole step: neighbour binning and sort, density
 re-initialisation, boundary extrapolation, XSPH, continuity and momentum, bodies, integration and
 the periodic health checks. Cases:
 
@@ -23,6 +23,7 @@ table and writes JSON.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import subprocess
@@ -114,11 +115,12 @@ def phases(sim, repeats: int = 20) -> dict:
         "sort (per step)": _timed(dev, repeats, integ.sort),
         "boundary extrapolation (per stage)": _timed(dev, repeats, integ._boundary_conditions),
         "rates: boundary + XSPH + continuity/momentum (per stage)": _timed(dev, repeats, integ.evaluate_rates),
-        "advance (per stage)": _timed(dev, repeats, lambda: integ.advance_stage(0.0, last_stage=False)),
         "density re-initialisation (per step, amortised)":
             _timed(dev, repeats, integ.reinitialise_density) / sim.config.time.density_reinit_interval,
         "health check (per step, amortised)": _timed(dev, repeats, sim.check_health) / sim.config.time.control_interval,
     }
+    if hasattr(integ, "advance_stage"):
+        out["advance (per stage)"] = _timed(dev, repeats, lambda: integ.advance_stage(0.0, last_stage=False))
     if sim.bodies:
         out["body loads (per stage)"] = _timed(dev, repeats, lambda: sim.bodies.compute_loads(
             sim.markers, sim.cells.grid, integ.params))
@@ -126,16 +128,18 @@ def phases(sim, repeats: int = 20) -> dict:
     return out
 
 
-def run_case(case: str, steps: int, device: str, reach: int | None = None, capture: bool = False) -> dict:
+def run_case(case: str, steps: int, device: str, reach: int | None = None, capture: bool = False,
+             integrator: str = "midpoint") -> dict:
     """Times ``steps`` steps of ``case``; reach: neighbour cells per search radius (default the
-    solver's); capture: steps replayed from captured CUDA graphs (solver.integrator)."""
+    solver's); capture: steps replayed from captured CUDA graphs; integrator: the time
+    integration scheme (solver.integrator)."""
     import warp as wp
 
     from solver import BatchedSimulation
     from solver.integrator import EVALUATIONS_PER_STEP
     from solver.neighbours import DEFAULT_REACH
 
-    configs = configs_of(case)
+    configs = [c.replace(time=dataclasses.replace(c.time, integrator=integrator)) for c in configs_of(case)]
     wp.init()
     cuda = wp.get_device(device).is_cuda
     before = wp.get_mempool_used_mem_current(device) if cuda else 0
@@ -154,10 +158,11 @@ def run_case(case: str, steps: int, device: str, reach: int | None = None, captu
     result = {
         "case": case, "markers": n, "replicas": sim.replica_count, "markers_per_replica": n // sim.replica_count,
         "bodies": sim.bodies.count if sim.bodies else 0, "steps": steps, "wall_s": wall,
-        "ms_per_step": 1e3 * wall / steps, "marker_evaluations_per_s": n * EVALUATIONS_PER_STEP * steps / wall,
+        "ms_per_step": 1e3 * wall / steps,
+        "marker_evaluations_per_s": n * EVALUATIONS_PER_STEP[sim.config.time.integrator] * steps / wall,
         "gpu_bytes_per_marker": peak / n if peak is not None else None, "time_step_s": (sim.time - t0) / steps,
         "device": device, "device_name": wp.get_device(device).name, "warp_version": wp.__version__,
-        "reach": sim.cells.grid.reach, "captured_steps": sim.integrator.capture,
+        "reach": sim.cells.grid.reach, "captured_steps": sim.integrator.capture, "integrator": integrator,
     }
     if case == "segre_silberberg":
         per_hour = (sim.time - t0) / wall * 3600.0
@@ -190,12 +195,13 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=None, help="JSON file for the results")
     parser.add_argument("--reach", type=int, default=None, help="neighbour cells per search radius (default: the solver's)")
     parser.add_argument("--capture", action="store_true", help="replay steps from captured CUDA graphs")
+    parser.add_argument("--integrator", default="midpoint", help="time integration scheme (solver.integrator)")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
     if args.case:  # child process: one case, JSON on the last line of stdout
         case, steps = args.case.rsplit("@", 1)
-        print(json.dumps(run_case(case, int(steps), args.device, args.reach, args.capture)))
+        print(json.dumps(run_case(case, int(steps), args.device, args.reach, args.capture, args.integrator)))
         return 0
 
     results = []
@@ -206,6 +212,7 @@ def main(argv=None) -> int:
         cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{case}@{steps}"]
         cmd += ["--reach", str(args.reach)] if args.reach else []
         cmd += ["--capture"] if args.capture else []
+        cmd += ["--integrator", args.integrator]
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             print(done.stderr[-3000:], file=sys.stderr)

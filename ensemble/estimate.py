@@ -3,7 +3,7 @@
 markers: ``solver.geometry.build_markers(config).count`` (exact); steps: per sample interval,
 ceil(interval / dt) with dt the fixed time step or the stable step of the developed flow
 (``step_limits`` at |v|max = V_max and |a|max = |f|); marker-evaluations = markers x
-EVALUATIONS_PER_STEP x steps; GPU-hours = marker-evaluations / rate, the rate measured by
+EVALUATIONS_PER_STEP (of the run's integrator) x steps; GPU-hours = marker-evaluations / rate, the rate measured by
 benchmarks/throughput.py (interpolated in log-log by marker count) or the one at which a store's
 finished runs ran (``store_rate``), or an assumed default. Runs
 are packed into batches as ``pinch run`` packs them (ensemble.batching), and a run's rate is the
@@ -87,6 +87,7 @@ def store_rate(directory: Path) -> Rate:
     checkpoints: the device time it took) against its total markers, on the device most of them
     ran on. For a campaign like one already run, this is a better guide than a benchmark, which
     times the bare step of a body-free pipe."""
+    from solver import SimulationConfig, TimeConfig
     from solver.integrator import EVALUATIONS_PER_STEP
 
     from .store import Store
@@ -102,8 +103,11 @@ def store_rate(directory: Path) -> Rate:
         attrs = store.result_attrs(entry["id"])
         if "batch_markers" in attrs:
             markers = float(attrs["batch_markers"])
+            text = attrs.get("config_json")
+            scheme = SimulationConfig.from_json(text).time.integrator if text else TimeConfig.integrator
+            evaluations = EVALUATIONS_PER_STEP[scheme]
             batch = (status.device_name or status.device or "?", markers,
-                     markers * EVALUATIONS_PER_STEP * status.steps / status.wall_time)
+                     markers * evaluations * status.steps / status.wall_time)
             batches[batch] += 1
     if not batches:
         raise ValueError(f"{directory}: no finished runs with a measured rate")
@@ -185,7 +189,7 @@ def estimate(runs, rate: Rate, batch_markers: int = 0) -> list[Cost]:
     for run in runs:
         markers = count(run.config)
         n = steps(run.config)
-        evaluations = float(markers) * EVALUATIONS_PER_STEP * n
+        evaluations = float(markers) * EVALUATIONS_PER_STEP[run.config.time.integrator] * n
         index, total = batch_of[run.id]
         costs.append(Cost(run.id, markers, n, evaluations, evaluations / rate.at(total) / 3600.0, index, total))
     return costs

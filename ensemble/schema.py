@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from solver.config import BODY_MOTIONS as MOTIONS
+from solver.config import INTEGRATORS
 from solver.shapes import SHAPES
 
 from .tables import (
@@ -328,7 +329,8 @@ def _parse_base(raw: Any, file: str, locate) -> BaseSpec:
     end_time = _alternative(time_table, ("end_time", "end_time_star"), positive)
     sample_interval = _alternative(time_table, ("sample_interval", "sample_interval_star"), positive)
     time = _passthrough(time_table, TimeConfig, exclude=("end_time", "sample_interval"),
-                        extra=["end_time", "end_time_star", "sample_interval", "sample_interval_star"])
+                        extra=["end_time", "end_time_star", "sample_interval", "sample_interval_star"],
+                        choices={"integrator": INTEGRATORS})
     health = _passthrough(t.table("health"), HealthConfig)
     body_table = t.table("body")
     body = None if body_table is None else _parse_body(body_table)
@@ -347,15 +349,18 @@ def _parse_base(raw: Any, file: str, locate) -> BaseSpec:
                     sample_interval=sample_interval, fluid=fluid, time=time, health=health, options=options, body=body)
 
 
-def _passthrough(table: Table | None, part: type, exclude=(), extra=()) -> dict[str, Any]:
-    """The keys of a table that mirror a solver dataclass ``part``, type-checked from its annotations."""
+def _passthrough(table: Table | None, part: type, exclude=(), extra=(), choices=None) -> dict[str, Any]:
+    """The keys of a table that mirror a solver dataclass ``part``, type-checked from its annotations;
+    ``choices``: the allowed values of its text fields, by name."""
     if table is None:
         return {}
+    choices = choices or {}
     fields = [f for f in dataclasses.fields(part) if f.name not in exclude]
     values = {}
     for f in fields:
         if table.has(f.name):
-            values[f.name] = table.take(f.name, whole(1) if f.type == "int" else number)
+            rule = choice(*choices[f.name]) if f.name in choices else whole(1) if f.type == "int" else number
+            values[f.name] = table.take(f.name, rule)
     table.done([f.name for f in fields] + list(extra))
     return values
 

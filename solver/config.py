@@ -147,7 +147,9 @@ class TimeConfig:
     (C h / (c_s + |v|max)), viscous (C h^2 / nu) and force (C sqrt(h / |a|max)) time step limits [1];
     fixed_time_step: a time step to use instead of the adaptive one [s] (None: adaptive);
     density_reinit_interval: steps between density re-initialisations by Eq. 9 [1];
-    control_interval: steps between time-step updates and health checks [1].
+    control_interval: steps between time-step updates and health checks [1];
+    integrator: "midpoint" (the paper's second-order Runge-Kutta, two rate evaluations a step) or
+    "adams_bashforth3" (one evaluation a step; solver.integrator says what it costs and buys).
     """
 
     end_time: float
@@ -158,6 +160,7 @@ class TimeConfig:
     fixed_time_step: float | None = None
     density_reinit_interval: int = 10
     control_interval: int = 10
+    integrator: str = "midpoint"
 
 
 @dataclass(frozen=True)
@@ -175,6 +178,7 @@ class HealthConfig:
 
 
 INITIAL_VELOCITIES = ("rest", "steady")
+INTEGRATORS = ("midpoint", "adams_bashforth3")
 BODY_MOTIONS = ("free", "no_rotation", "fixed", "lateral_held", "lateral_held_no_rotation")
 
 #: Fewest marker spacings per body radius (the smallest semi-axis) the solver accepts.
@@ -243,9 +247,9 @@ class SimulationConfig:
     force (solver.driving); it starts from the steady profile, at V.
     """
 
-    #: Options added after run ids were first handed out, left out of the JSON at their default
-    #: so that the runs of existing campaigns keep their ids and checkpoints.
-    LATER_OPTIONS: ClassVar[dict[str, Any]] = {"hold_flow_rate": False}
+    #: Options added after run ids were first handed out (dotted paths), left out of the JSON at
+    #: their default so that the runs of existing campaigns keep their ids and checkpoints.
+    LATER_OPTIONS: ClassVar[dict[str, Any]] = {"hold_flow_rate": False, "time.integrator": "midpoint"}
 
     domain: Domain
     time: TimeConfig
@@ -308,9 +312,13 @@ class SimulationConfig:
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["domain"] = {"kind": self.domain.kind, **dataclasses.asdict(self.domain)}
-        for name, default in self.LATER_OPTIONS.items():
-            if d[name] == default:
-                del d[name]
+        for path, default in self.LATER_OPTIONS.items():
+            *parents, name = path.split(".")
+            part = d
+            for parent in parents:
+                part = part[parent]
+            if part[name] == default:
+                del part[name]
         return d
 
     def to_json(self, **kwargs: Any) -> str:
@@ -397,6 +405,8 @@ def _validate(c: SimulationConfig) -> None:
     for name in ("density_reinit_interval", "control_interval"):
         if not isinstance(getattr(t, name), int) or getattr(t, name) < 1:
             _fail(f"time.{name}", "must be a whole number >= 1", getattr(t, name))
+    if t.integrator not in INTEGRATORS:
+        _fail("time.integrator", f"must be one of {', '.join(INTEGRATORS)}", t.integrator)
 
     h = c.health
     _positive("health.max_density_deviation", h.max_density_deviation)

@@ -1,20 +1,36 @@
-"""One time step of fluid and bodies as a sequence of kernel launches (paper section 2.5).
+"""One time step of fluid and bodies as a sequence of kernel launches (paper section 2.5), by one of two schemes.
 
-Explicit midpoint Runge-Kutta (second order): rates at the step's start advance the state half a
-step; rates at that midpoint advance the start state a whole step. Fluid and bodies advance
-together within each stage: BCE markers are placed from the bodies' state, the fluid's rates and
-the bodies' loads are computed from the same markers, then both advance. Markers are re-binned and
-sorted by cell once per step; cells carry a margin over the kernel support so the midpoint
-evaluation may use the same bins (and BCE markers may be binned half a step behind).
+``midpoint`` (the paper's explicit second-order Runge-Kutta, the default): rates at the step's
+start advance the state half a step; rates at that midpoint advance the start state a whole step.
+Fluid and bodies advance together within each stage: BCE markers are placed from the bodies'
+state, the fluid's rates and the bodies' loads are computed from the same markers, then both
+advance. Two rate evaluations a step.
+
+``adams_bashforth3``: one rate evaluation a step. Velocities, densities and the bodies' velocities
+and orientations take the third-order Adams-Bashforth combination of the rates now and of the two
+steps before (weights for unequal steps from the quadratic through the three rates); positions
+take x + dt u + dt^2 / 2 dv/dt (second order without a history). Why it may serve: every migration
+run's step is the acoustic limit C h / (c_s + |v|max), 1/8 to 1/17 of the viscous one, and for the
+acoustic modes (eigenvalues on the imaginary axis) this scheme damps (|amplification| < 1 up to
+|dt lambda| = 0.72) where the midpoint rule grows slowly (1 + (dt lambda)^4 / 8), so at the same C it
+takes half the evaluations. On the negative real axis (viscous damping) it is stable to 6/11
+instead of 2, so its viscous limit is 3/11 of the midpoint rule's (VISCOUS_STABILITY). The
+history goes when steps change length by more than MAX_STEP_RATIO (the step before a sample
+time is cut short) and at the start: those steps take first and second order. It is not the
+paper's scheme; what it changes in a migration run is measured in README ("The time step").
+
+Markers are re-binned and sorted by cell once per step; cells carry a margin over the kernel
+support so the midpoint evaluation may use the same bins (and BCE markers may be binned up to a
+step behind).
 
 On a GPU, with ``capture``, the launches of a whole step are captured once into a CUDA graph and
 replayed: a step of a small run is otherwise bound by the host's launch overhead (40 to 60
-launches), not by the GPU. The time step lives in a device array, so one graph serves every time
-step; there are two graphs, a step with the density re-initialisation and one without. The
-graphs replay the same kernels with the same arguments, so a captured run should be the
-launched one to the bit; that and its speed are still to be measured on a GPU
-(benchmarks/gpu_step_capture_session.sh, tests/solver/test_integrator.py), so capture is off
-by default. Warp's capture on a CPU (1.19-1.20) misplaces strided views such as the packed
+launches), not by the GPU. The time step (and the Adams-Bashforth weights) live in device arrays,
+so one graph serves every time step; there are two graphs, a step with the density
+re-initialisation and one without. The graphs replay the same kernels with the same arguments, so
+a captured run should be the launched one to the bit; that and its speed are still to be measured
+on a GPU (benchmarks/gpu_step_capture_session.sh, tests/solver/test_integrator.py), so capture is
+off by default. Warp's capture on a CPU (1.19-1.20) misplaces strided views such as the packed
 records' parts, so steps are captured on CUDA devices only.
 """
 
@@ -29,18 +45,48 @@ from .kernels import sph
 from .neighbours import CellList
 from .state import DeviceMarkers
 
-#: Force (rate) evaluations per time step: the two stages of the midpoint rule.
-EVALUATIONS_PER_STEP = 2
+#: Force (rate) evaluations per time step of each scheme (TimeConfig.integrator).
+EVALUATIONS_PER_STEP = {"midpoint": 2, "adams_bashforth3": 1}
+
+#: Each scheme's stable interval on the negative real axis over the midpoint rule's (2): it scales
+#: the viscous limit of the time step (Adams-Bashforth 3: 6/11).
+VISCOUS_STABILITY = {"midpoint": 1.0, "adams_bashforth3": 3.0 / 11.0}
+
+#: Consecutive steps whose lengths differ by more than this factor start the Adams-Bashforth history afresh.
+MAX_STEP_RATIO = 2.0
+
+
+def adams_bashforth_weights(step: float, previous: list[float]) -> tuple[float, float, float]:
+    """Weights of the rates now and one and two steps back for a step of ``step`` [s] after the
+    steps ``previous`` [s] (latest first; as many as the history holds, at most two): the integral
+    over the step of the polynomial through the rates at those times, over ``step``. Constant
+    steps give 23/12, -16/12, 5/12; one previous step 1 + r/2, -r/2 (r its ratio); none 1."""
+    nodes = [0.0]
+    for length in previous[:2]:
+        nodes.append(nodes[-1] - length)
+    weights = []
+    for j, node in enumerate(nodes):
+        basis = np.poly1d([1.0])
+        for k, other in enumerate(nodes):
+            if k != j:
+                basis = basis * np.poly1d([1.0, -other]) / (node - other)
+        integral = basis.integ()
+        weights.append((integral(step) - integral(0.0)) / step)
+    return tuple(weights + [0.0] * (3 - len(weights)))
 
 
 class Integrator:
-    """Launches the kernels of one step on ``markers`` binned by ``cells``, with ``bodies`` if any.
+    """Launches the kernels of one step on ``markers`` binned by ``cells``, with ``bodies`` if any;
+    the launches a scheme shares (subclasses: MidpointIntegrator, AdamsBashforthIntegrator).
 
     active: per replica, 1 while it runs, 0 once it failed (its markers and bodies then stay put);
     driving: each replica's driving acceleration, set at the start of every step (solver.driving);
     capture: replay each step from a captured graph (CUDA devices only; module docstring).
     time_step: the step's dt on the device [s], set by ``step``.
     """
+
+    #: The scheme's name in TimeConfig.integrator.
+    scheme = ""
 
     def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, walls, device,
                  active: wp.array, driving: Driving, bodies: BodySystem | None = None, capture: bool = False):
@@ -89,13 +135,6 @@ class Integrator:
         self._launch(sph.shepard_density, [g, m.position_mass, m.replica, m.velocity_density, m.kind, p, rho_new])
         wp.copy(m.rho, rho_new)
 
-    def advance_stage(self, fraction: float, last_stage: bool) -> None:
-        """The fluid's state ``fraction`` of the time step on from the step's start with the current
-        rates; positions wrapped into the box on the ``last_stage`` only (kernels.neighbours says why)."""
-        m = self.m
-        self._launch(sph.advance_fluid, [self.cells.grid, m.kind, m.replica, self.active, m.x0, m.v0, m.rho0, m.transport_velocity,
-                                         m.dv_dt, m.drho_dt, self.time_step, fraction, int(last_stage), m.x, m.v, m.rho])
-
     def sort(self) -> None:
         """Wraps the positions into the box, re-bins the markers and reorders every marker array by cell."""
         self.m.reorder(self.cells.build(self.m.x, self.m.replica))
@@ -130,6 +169,33 @@ class Integrator:
     def _launch_step(self, reinitialise: bool) -> None:
         """The launches of one step of time_step[0]: nothing here may depend on the host's state
         beyond ``reinitialise``, since a captured graph replays them as they were launched."""
+        raise NotImplementedError
+
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        """Host copies of the scheme's own state that the next step reads (none for a one-step scheme)."""
+        return {}
+
+    def checkpoint_meta(self) -> dict:
+        """The scheme's own host state, JSON-able."""
+        return {}
+
+    def restore(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+        """Takes back what ``checkpoint_arrays`` and ``checkpoint_meta`` returned."""
+
+
+class MidpointIntegrator(Integrator):
+    """The explicit midpoint rule (module docstring): two rate evaluations a step."""
+
+    scheme = "midpoint"
+
+    def advance_stage(self, fraction: float, last_stage: bool) -> None:
+        """The fluid's state ``fraction`` of the time step on from the step's start with the current
+        rates; positions wrapped into the box on the ``last_stage`` only (kernels.neighbours says why)."""
+        m = self.m
+        self._launch(sph.advance_fluid, [self.cells.grid, m.kind, m.replica, self.active, m.x0, m.v0, m.rho0, m.transport_velocity,
+                                         m.dv_dt, m.drho_dt, self.time_step, fraction, int(last_stage), m.x, m.v, m.rho])
+
+    def _launch_step(self, reinitialise: bool) -> None:
         m, bodies = self.m, self.bodies
         self.sort()  # BCE markers binned where the last stage placed them, half a step behind
         self.driving.update(m, bodies, self.time_step, self.active)
@@ -152,3 +218,82 @@ class Integrator:
             self.advance_stage(fraction, last_stage=fraction == 1.0)
         if bodies:
             bodies.accumulate_impulse(self.time_step)
+
+
+class AdamsBashforthIntegrator(Integrator):
+    """Third-order Adams-Bashforth for velocities, densities and the bodies' motion (module
+    docstring): one rate evaluation a step. The fluid's rates of the two steps before live in
+    dv_dt_1, dv_dt_2, drho_dt_1, drho_dt_2 (sorted with the markers), the bodies' in
+    ``body_history``; ``previous_steps`` are those steps' lengths [s], latest first (fewer at the
+    start and after a step of another length), and ``weights`` the current step's weights on the device.
+    """
+
+    scheme = "adams_bashforth3"
+
+    #: Device arrays of the rate history, as checkpoints name them.
+    FLUID_HISTORY = ("dv_dt_1", "dv_dt_2", "drho_dt_1", "drho_dt_2")
+
+    def __init__(self, markers: DeviceMarkers, *args, **kwargs):
+        super().__init__(markers, *args, **kwargs)
+        n = markers.count
+        self.dv_dt_1 = wp.zeros(n, dtype=wp.vec3, device=self.device)
+        self.dv_dt_2 = wp.zeros(n, dtype=wp.vec3, device=self.device)
+        self.drho_dt_1 = wp.zeros(n, dtype=float, device=self.device)
+        self.drho_dt_2 = wp.zeros(n, dtype=float, device=self.device)
+        self.body_history = self.bodies.multistep_history() if self.bodies else {}
+        self.previous_steps: list[float] = []
+        self.weights = wp.zeros(3, dtype=float, device=self.device)
+        self._weights_value: tuple | None = None
+
+    def sort(self) -> None:
+        """As Integrator.sort, the rate history reordered with the markers."""
+        self.m.reorder(self.cells.build(self.m.x, self.m.replica),
+                       also=[getattr(self, name) for name in self.FLUID_HISTORY])
+
+    def step(self, dt: float, reinitialise: bool) -> None:
+        previous = self.previous_steps
+        if previous and not 1.0 / MAX_STEP_RATIO <= dt / previous[0] <= MAX_STEP_RATIO:
+            previous = []
+        weights = adams_bashforth_weights(dt, previous)
+        if weights != self._weights_value:
+            self.weights.assign(np.array(weights, dtype=np.float32))
+            self._weights_value = weights
+        super().step(dt, reinitialise)
+        self.previous_steps = [dt] + previous[:1]
+
+    def _launch_step(self, reinitialise: bool) -> None:
+        m, bodies = self.m, self.bodies
+        self.sort()  # BCE markers binned where the last step placed them, a step behind
+        self.driving.update(m, bodies, self.time_step, self.active)
+        if bodies:
+            bodies.place_markers(m, self.cells.grid)
+        if reinitialise:
+            self.reinitialise_density()
+        self.evaluate_rates()
+        if bodies:
+            bodies.compute_loads(m, self.cells.grid, self.params)
+            bodies.advance_multistep(self.time_step, self.weights, self.body_history, self.active)
+        self._launch(sph.advance_fluid_multistep, [
+            self.cells.grid, m.kind, m.replica, self.active, m.transport_velocity, m.dv_dt, m.drho_dt, self.time_step,
+            self.weights, self.dv_dt_1, self.dv_dt_2, self.drho_dt_1, self.drho_dt_2, m.x, m.v, m.rho])
+        if bodies:
+            bodies.accumulate_impulse(self.time_step)
+
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        arrays = {name: getattr(self, name).numpy() for name in self.FLUID_HISTORY}
+        arrays.update({f"bodies.{name}": a.numpy() for name, a in self.body_history.items()})
+        return arrays
+
+    def checkpoint_meta(self) -> dict:
+        return {"scheme": self.scheme, "previous_steps": list(self.previous_steps)}
+
+    def restore(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+        for name in self.FLUID_HISTORY:
+            getattr(self, name).assign(arrays[name])
+        for name, a in self.body_history.items():
+            a.assign(arrays[f"bodies.{name}"])
+        self.previous_steps = list(meta["previous_steps"])
+
+
+#: The integrator class of each TimeConfig.integrator.
+SCHEMES = {cls.scheme: cls for cls in (MidpointIntegrator, AdamsBashforthIntegrator)}

@@ -20,7 +20,7 @@ from .geometry import FLUID, build_markers, stack_replicas
 from .bodies import CHECKPOINT_STATE, BodySystem, wall_geometry
 from .driving import CHECKPOINT_STATE as DRIVING_STATE
 from .driving import Driving, bulk_velocity
-from .integrator import EVALUATIONS_PER_STEP, Integrator
+from .integrator import EVALUATIONS_PER_STEP, SCHEMES, VISCOUS_STABILITY
 from .kernels import sph
 from .neighbours import DEFAULT_REACH, CellList
 from .observe import Recorder, lateral_position
@@ -55,11 +55,12 @@ class StepLimits:
 
 
 def step_limits(config: SimulationConfig, max_speed: float, max_accel: float) -> StepLimits:
-    """Acoustic C h / (c_s + |v|max), viscous C h^2 / nu and force C sqrt(h / |a|max) limits."""
+    """Acoustic C h / (c_s + |v|max), viscous C h^2 / nu and force C sqrt(h / |a|max) limits; the
+    viscous one scaled by the integrator's stability on the real axis (solver.integrator)."""
     t, h = config.time, config.smoothing_length
     return StepLimits(
         acoustic=t.courant * h / (config.sound_speed + max_speed),
-        viscous=t.viscous_number * h * h / config.fluid.kinematic_viscosity,
+        viscous=VISCOUS_STABILITY[t.integrator] * t.viscous_number * h * h / config.fluid.kinematic_viscosity,
         force=t.force_number * math.sqrt(h / max_accel) if max_accel > 0 else math.inf,
     )
 
@@ -147,8 +148,10 @@ class BatchedSimulation:
         markers, self.layout = stack_replicas(sets)
         self.replica_marker_counts = [s.count for s in sets]
         self.replica_fluid_counts = [int(np.sum(s.kinds == FLUID)) for s in sets]
+        scheme = SCHEMES[self.config.time.integrator]
         self.markers = DeviceMarkers.from_markers(markers, self.config.fluid.density, self.device,
-                                                  replica=self.layout.replica)
+                                                  replica=self.layout.replica,
+                                                  start_state=scheme.scheme == "midpoint")
         self.cells = CellList(markers.origin, markers.extent, markers.periodic,
                               CELL_MARGIN * self.config.kernel_support, markers.count, self.device,
                               reach=neighbour_reach, replicas=len(configs))
@@ -160,7 +163,7 @@ class BatchedSimulation:
         self.active = wp.ones(len(configs), dtype=wp.int32, device=self.device)
         self.failures: list[SimulationDiverged | None] = [None] * len(configs)
         self.driving = Driving(self.config, len(configs), self.device)
-        self.integrator = Integrator(self.markers, self.cells, sph_params(self.config), walls, self.device,
+        self.integrator = scheme(self.markers, self.cells, sph_params(self.config), walls, self.device,
                                      self.active, self.driving, self.bodies, capture=capture_steps)
         if self.bodies:
             self.bodies.place_markers(self.markers, self.cells.grid)
@@ -323,7 +326,8 @@ class BatchedSimulation:
                 observer(self)
         wp.synchronize_device(self.device)
         wall = self.previous_wall_time + wallclock.perf_counter() - start
-        rate = self.marker_count * EVALUATIONS_PER_STEP * self.step_count / wall if wall > 0 else 0.0
+        evaluations = EVALUATIONS_PER_STEP[self.config.time.integrator]
+        rate = self.marker_count * evaluations * self.step_count / wall if wall > 0 else 0.0
         results = []
         for r, config in enumerate(self.configs):
             if self.failures[r] is not None:
@@ -357,6 +361,7 @@ class BatchedSimulation:
             arrays.update(ckpt.prefixed("bodies", ckpt.host_arrays(self.bodies, CHECKPOINT_STATE)))
         if self.driving.hold:
             arrays.update(ckpt.prefixed("driving", ckpt.host_arrays(self.driving, DRIVING_STATE)))
+        arrays.update(ckpt.prefixed("integrator", self.integrator.checkpoint_arrays()))
         for r, recorder in enumerate(self.recorders):
             arrays.update(ckpt.prefixed(_samples_prefix(r), recorder.to_arrays()))
         meta = dict(
@@ -366,6 +371,7 @@ class BatchedSimulation:
             failures=[None if f is None else [f.time, f.step, f.cause] for f in self.failures],
             wall_time=self.previous_wall_time if wall_time is None else wall_time, restarts=self.restarts,
             impulse_time=self.bodies.impulse_time if self.bodies else 0.0,
+            integrator=self.integrator.checkpoint_meta(),
         )
         ckpt.write(path, meta, arrays)
 
@@ -392,7 +398,12 @@ class BatchedSimulation:
         if self.driving.hold and any(name not in driving for name in DRIVING_STATE):
             raise ckpt.CheckpointMismatch(f"checkpoint {path} lacks the state of the flow-rate control; "
                                           f"delete it to start afresh")
+        integrator = ckpt.unprefixed("integrator", arrays)
+        if any(name not in integrator for name in self.integrator.checkpoint_arrays()):
+            raise ckpt.CheckpointMismatch(f"checkpoint {path} lacks the {self.integrator.scheme} integrator's "
+                                          f"rate history; delete it to start afresh")
         ckpt.assign_arrays(self.markers, CHECKPOINT_FIELDS, markers)
+        self.integrator.restore(integrator, meta.get("integrator", {}))
         if self.driving.hold:
             ckpt.assign_arrays(self.driving, DRIVING_STATE, driving)
         if self.bodies:

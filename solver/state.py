@@ -37,7 +37,7 @@ class DeviceMarkers:
     and for boundary markers surface_normal (into the fluid) and surface_depth (behind the
     surface) [m]: the persistent state, kept sorted by cell. pressure [Pa] and p / rho^2 [Pa m^6/kg^2], boundary_accel
     [m/s^2] and a BCE marker's boundary_omega (its body's angular velocity) [rad/s] are set for every force evaluation; x0, v0, rho0 hold the state at the
-    start of the step; transport_velocity (XSPH, Eq. 10), drho_dt, dv_dt are the stage's rates.
+    start of the step (for the midpoint rule; None otherwise); transport_velocity (XSPH, Eq. 10), drho_dt, dv_dt are the stage's rates.
     scratch: one spare array per element type (vec3, float, int32) for reordering and for kernels
     that must not write their input in place (one each rather than one per field: 40 bytes a marker
     less, at the cost of a copy per field and sort).
@@ -74,8 +74,10 @@ class DeviceMarkers:
     transport_pressure: wp.array
 
     @classmethod
-    def from_markers(cls, m: MarkerSet, density: float, device, replica: np.ndarray | None = None) -> "DeviceMarkers":
-        """The device copy of ``m``; ``replica``: each marker's replica (default: all 0)."""
+    def from_markers(cls, m: MarkerSet, density: float, device, replica: np.ndarray | None = None,
+                     start_state: bool = True) -> "DeviceMarkers":
+        """The device copy of ``m``; ``replica``: each marker's replica (default: all 0);
+        start_state: whether to allocate x0, v0, rho0 (a one-step scheme needs none: None)."""
         n = m.count
         replica = np.zeros(n, dtype=np.int32) if replica is None else np.asarray(replica, dtype=np.int32)
 
@@ -108,9 +110,9 @@ class DeviceMarkers:
             pressure_over_rho2=record_part(transport_pressure, float),
             boundary_accel=zeros(wp.vec3),
             boundary_omega=zeros(wp.vec3),
-            x0=zeros(wp.vec3),
-            v0=zeros(wp.vec3),
-            rho0=zeros(float),
+            x0=zeros(wp.vec3) if start_state else None,
+            v0=zeros(wp.vec3) if start_state else None,
+            rho0=zeros(float) if start_state else None,
             transport_velocity=record_part(transport_pressure, wp.vec3),
             drho_dt=zeros(float),
             dv_dt=zeros(wp.vec3),
@@ -124,10 +126,10 @@ class DeviceMarkers:
     def count(self) -> int:
         return self.x.shape[0]
 
-    def reorder(self, order: wp.array) -> None:
-        """Applies the permutation ``order`` to every sorted field, through the scratch of its type."""
-        for name in SORTED_FIELDS:
-            field = getattr(self, name)
+    def reorder(self, order: wp.array, also=()) -> None:
+        """Applies the permutation ``order`` to every sorted field and to the per-marker arrays
+        ``also`` (an integrator's rate history), through the scratch of its type."""
+        for field in [getattr(self, name) for name in SORTED_FIELDS] + list(also):
             spare = self.scratch[field.dtype]
             wp.launch(gather, dim=self.count, inputs=[field, order, spare], device=field.device)
             wp.copy(field, spare)

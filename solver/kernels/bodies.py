@@ -156,6 +156,47 @@ class BodyParams:
     periodic: wp.vec3i
 
 
+@wp.func
+def linear_acceleration(mode: int, planar: int, mass: float, load: wp.vec3) -> wp.vec3:
+    """dV/dt = F / M (Eq. 12) under the body's motion constraints: planar bodies (cylinders) keep
+    V_z = 0; "lateral_held" bodies translate along the flow (x) only."""
+    a = load / mass
+    if planar == 1:
+        a = wp.vec3(a[0], a[1], 0.0)
+    if lateral_held(mode):
+        a = wp.vec3(a[0], 0.0, 0.0)
+    return a
+
+
+@wp.func
+def angular_acceleration(planar: int, q: wp.quat, w: wp.vec3, inertia: wp.vec3, torque: wp.vec3) -> wp.vec3:
+    """dw'/dt = J'^-1 (T' - w' x J' w') in the body frame (Eq. 14); planar bodies rotate about z only."""
+    t_body = wp.quat_rotate_inv(q, torque)
+    dw = wp.cw_div(t_body - wp.cross(w, wp.cw_mul(inertia, w)), inertia)
+    if planar == 1:
+        dw = wp.vec3(0.0, 0.0, dw[2])
+    return dw
+
+
+@wp.func
+def orientation_rate(q: wp.quat, w: wp.vec3) -> wp.quat:
+    """dq/dt = q (x) (w', 0) / 2, the quaternion form of Eq. 15."""
+    return q * wp.quat(w[0], w[1], w[2], 0.0) * 0.5
+
+
+@wp.func
+def wrapped_centre(params: BodyParams, position: wp.vec3, wraps: wp.vec3i):
+    """The centre wrapped into the periodic box and the wraps counted with it (the travel is unwrapped from them)."""
+    count = wraps
+    rel = position - params.origin
+    for axis in range(3):
+        if params.periodic[axis] == 1:
+            shift = int(wp.floor(rel[axis] / params.extent[axis]))
+            rel[axis] = rel[axis] - float(shift) * params.extent[axis]
+            count[axis] = count[axis] + shift
+    return rel + params.origin, count
+
+
 @wp.kernel
 def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), active: wp.array(dtype=wp.int32),
                    motion: wp.array(dtype=wp.int32), planar: wp.array(dtype=wp.int32),
@@ -170,10 +211,9 @@ def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), a
                    accel: wp.array(dtype=wp.vec3), alpha: wp.array(dtype=wp.vec3)):
     """One explicit stage of Newton-Euler from the step's start state, rates at the current state.
 
-    dV/dt = F / M (Eq. 12), dX/dt = V (13), dw'/dt = J'^-1 (T' - w' x J' w') (14),
-    dq/dt = q (x) (w', 0) / 2, the quaternion form of Eq. 15, q renormalised (16). F is the pair
-    force (marker-wise lubrication included) plus sphere lubrication plus the driving pressure
-    gradient's force; T the torque of the marker forces. "no_rotation" holds w = 0;
+    dV/dt = F / M (Eq. 12), dX/dt = V (13), dw'/dt (14) and dq/dt (15), q renormalised (16). F is
+    the pair force (marker-wise lubrication included) plus sphere lubrication plus the driving
+    pressure gradient's force; T the torque of the marker forces. "no_rotation" holds w = 0;
     "fixed" holds the body still; "lateral_held" keeps V_y = V_z = 0 (the body translates along
     the flow only, and the lateral force it feels is the lift at its position), with w = 0 too in
     "lateral_held_no_rotation"; planar bodies (cylinders) keep V_z = 0 and rotate about z only.
@@ -196,24 +236,13 @@ def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), a
         accel[k] = wp.vec3(0.0)
         alpha[k] = wp.vec3(0.0)
         return
-    a_lin = (force[k] + lub_force[k] + drive_force[k]) / mass[k]
-    if planar[k] == 1:
-        a_lin = wp.vec3(a_lin[0], a_lin[1], 0.0)
-    if lateral_held(mode):
-        a_lin = wp.vec3(a_lin[0], 0.0, 0.0)
-    position = x0[k] + v[k] * dt
+    a_lin = linear_acceleration(mode, planar[k], mass[k], force[k] + lub_force[k] + drive_force[k])
+    centre, count = wrapped_centre(params, x0[k] + v[k] * dt, wraps0[k])
     v[k] = v0[k] + a_lin * dt
     accel[k] = a_lin
-    count = wraps0[k]
-    rel = position - params.origin
-    for axis in range(3):
-        if params.periodic[axis] == 1:
-            shift = int(wp.floor(rel[axis] / params.extent[axis]))
-            rel[axis] = rel[axis] - float(shift) * params.extent[axis]
-            count[axis] = count[axis] + shift
-    x[k] = rel + params.origin
+    x[k] = centre
     if lateral_held(mode):
-        x[k] = wp.vec3(x[k][0], x0[k][1], x0[k][2])  # exactly, without the round-off of the wrap
+        x[k] = wp.vec3(centre[0], x0[k][1], x0[k][2])  # exactly, without the round-off of the wrap
     wraps[k] = count
     if rotation_held(mode):
         q[k] = q0[k]
@@ -221,16 +250,74 @@ def advance_bodies(params: BodyParams, body_replica: wp.array(dtype=wp.int32), a
         alpha[k] = wp.vec3(0.0)
         return
     qk = q[k]
-    wk = w[k]
-    j = inertia[k]
-    t_body = wp.quat_rotate_inv(qk, torque[k])
-    jw = wp.cw_mul(j, wk)
-    dw = wp.cw_div(t_body - wp.cross(wk, jw), j)
-    if planar[k] == 1:
-        dw = wp.vec3(0.0, 0.0, dw[2])
-    dq = qk * wp.quat(wk[0], wk[1], wk[2], 0.0) * 0.5
-    q[k] = wp.normalize(q0[k] + dq * dt)
+    dw = angular_acceleration(planar[k], qk, w[k], inertia[k], torque[k])
+    q[k] = wp.normalize(q0[k] + orientation_rate(qk, w[k]) * dt)
     w[k] = w0[k] + dw * dt
+    alpha[k] = wp.quat_rotate(qk, dw)
+
+
+@wp.kernel
+def advance_bodies_multistep(params: BodyParams, body_replica: wp.array(dtype=wp.int32),
+                             active: wp.array(dtype=wp.int32), motion: wp.array(dtype=wp.int32),
+                             planar: wp.array(dtype=wp.int32), mass: wp.array(dtype=float),
+                             inertia: wp.array(dtype=wp.vec3), drive_force: wp.array(dtype=wp.vec3),
+                             force: wp.array(dtype=wp.vec3), torque: wp.array(dtype=wp.vec3),
+                             lub_force: wp.array(dtype=wp.vec3), time_step: wp.array(dtype=float),
+                             weights: wp.array(dtype=float),
+                             accel_1: wp.array(dtype=wp.vec3), accel_2: wp.array(dtype=wp.vec3),
+                             dw_1: wp.array(dtype=wp.vec3), dw_2: wp.array(dtype=wp.vec3),
+                             dq_1: wp.array(dtype=wp.quat), dq_2: wp.array(dtype=wp.quat),
+                             x: wp.array(dtype=wp.vec3), wraps: wp.array(dtype=wp.vec3i), v: wp.array(dtype=wp.vec3),
+                             q: wp.array(dtype=wp.quat), w: wp.array(dtype=wp.vec3),
+                             accel: wp.array(dtype=wp.vec3), alpha: wp.array(dtype=wp.vec3)):
+    """One Adams-Bashforth step of Newton-Euler in place (the fluid's scheme, sph.advance_fluid_multistep):
+    V, w' and q take y + dt (w0 f + w1 f_1 + w2 f_2) from the rates now and of the two steps
+    before (accel_1, dw_1, dq_1 and accel_2, ...), which then move one step back; the centre
+    takes X + dt V + dt^2 / 2 dV/dt. q is renormalised. The motion modes and the wrapping are
+    those of advance_bodies; dt = time_step[0] [s], ``weights`` on the device.
+    """
+    k = wp.tid()
+    if active[body_replica[k]] == 0:
+        return
+    mode = motion[k]
+    if mode == MOTION_FIXED:
+        v[k] = wp.vec3(0.0)
+        w[k] = wp.vec3(0.0)
+        accel[k] = wp.vec3(0.0)
+        alpha[k] = wp.vec3(0.0)
+        return
+    dt = time_step[0]
+    w0 = weights[0]
+    w1 = weights[1]
+    w2 = weights[2]
+    a_lin = linear_acceleration(mode, planar[k], mass[k], force[k] + lub_force[k] + drive_force[k])
+    a1 = accel_1[k]
+    x_start = x[k]
+    centre, count = wrapped_centre(params, x_start + v[k] * dt + a_lin * (0.5 * dt * dt), wraps[k])
+    v[k] = v[k] + (a_lin * w0 + a1 * w1 + accel_2[k] * w2) * dt
+    accel_2[k] = a1
+    accel_1[k] = a_lin
+    accel[k] = a_lin
+    x[k] = centre
+    if lateral_held(mode):
+        x[k] = wp.vec3(centre[0], x_start[1], x_start[2])  # exactly, without the round-off of the wrap
+    wraps[k] = count
+    if rotation_held(mode):
+        w[k] = wp.vec3(0.0)
+        alpha[k] = wp.vec3(0.0)
+        return
+    qk = q[k]
+    wk = w[k]
+    dw = angular_acceleration(planar[k], qk, wk, inertia[k], torque[k])
+    dq = orientation_rate(qk, wk)
+    dwa = dw_1[k]
+    dqa = dq_1[k]
+    q[k] = wp.normalize(qk + (dq * w0 + dqa * w1 + dq_2[k] * w2) * dt)
+    w[k] = wk + (dw * w0 + dwa * w1 + dw_2[k] * w2) * dt
+    dw_2[k] = dwa
+    dw_1[k] = dw
+    dq_2[k] = dqa
+    dq_1[k] = dq
     alpha[k] = wp.quat_rotate(qk, dw)
 
 

@@ -368,6 +368,44 @@ def advance_fluid(grid: CellGrid, kind: wp.array(dtype=wp.int32), replica: wp.ar
 
 
 @wp.kernel
+def advance_fluid_multistep(grid: CellGrid, kind: wp.array(dtype=wp.int32), replica: wp.array(dtype=wp.int32),
+                            active: wp.array(dtype=wp.int32), transport_velocity: wp.array(dtype=wp.vec3),
+                            dv_dt: wp.array(dtype=wp.vec3), drho_dt: wp.array(dtype=float),
+                            time_step: wp.array(dtype=float), weights: wp.array(dtype=float),
+                            dv_dt_1: wp.array(dtype=wp.vec3), dv_dt_2: wp.array(dtype=wp.vec3),
+                            drho_dt_1: wp.array(dtype=float), drho_dt_2: wp.array(dtype=float),
+                            x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float)):
+    """One Adams-Bashforth step of dt = time_step[0] [s] in place, from the rates now and of the
+    two steps before (dv_dt_1, drho_dt_1 and dv_dt_2, drho_dt_2), which then move one step back.
+
+    v and rho take y + dt (w0 f + w1 f_1 + w2 f_2), ``weights`` w on the device (the integrator
+    sets them for the steps' lengths); the position takes x + dt u + dt^2 / 2 dv/dt with u the XSPH
+    velocity (Eq. 10), second order without a history. Wall markers translate with their
+    prescribed velocity. Positions are wrapped into the box. The markers of a replica that is no
+    longer active (it failed) stay as they are.
+    """
+    i = wp.tid()
+    if active[replica[i]] == 0:
+        return
+    dt = time_step[0]
+    if kind[i] == WALL:
+        x[i] = wrap_position(grid, x[i] + v[i] * dt)
+    if kind[i] != FLUID:
+        return
+    a = dv_dt[i]
+    a1 = dv_dt_1[i]
+    d = drho_dt[i]
+    d1 = drho_dt_1[i]
+    x[i] = wrap_position(grid, x[i] + transport_velocity[i] * dt + a * (0.5 * dt * dt))
+    v[i] = v[i] + (a * weights[0] + a1 * weights[1] + dv_dt_2[i] * weights[2]) * dt
+    rho[i] = rho[i] + (d * weights[0] + d1 * weights[1] + drho_dt_2[i] * weights[2]) * dt
+    dv_dt_2[i] = a1
+    dv_dt_1[i] = a
+    drho_dt_2[i] = d1
+    drho_dt_1[i] = d
+
+
+@wp.kernel
 def fluid_health(kind: wp.array(dtype=wp.int32), replica: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
                  v: wp.array(dtype=wp.vec3), dv_dt: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
                  grid: CellGrid, rho_ref: float, stats: wp.array2d(dtype=float)):

@@ -68,6 +68,8 @@ CASES = [
      "must be true or false"),
     ("hold-from-rest", edit("reynolds = 1.0", "reynolds = 1.0\nhold_flow_rate = true"), None, "base.hold_flow_rate",
      'the resolved solver config is invalid: hold_flow_rate: starts from the steady laminar profile'),
+    ("integrator-unknown", edit("sample_interval = 0.005", 'sample_interval = 0.005\nintegrator = "rk4"'), None,
+     "base.time.integrator", "must be one of 'midpoint', 'adams_bashforth3'"),
     ("range-min-over-max", GOOD + edit("bodies = 2", "bodies = [3, 1]", BODY), None, "placement.bodies",
      "range [3, 1] has min > max"),
     ("placement-cannot-fit", GOOD + edit("bodies = 2", "bodies = 60", BODY), None, "placement.bodies",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import subprocess
@@ -101,6 +102,19 @@ def test_estimate_counts_the_markers_and_steps_a_run_takes(tiny):
     assert cost.evaluations == cost.markers * 2 * cost.steps
     assert cost.gpu_hours == pytest.approx(cost.evaluations / 1e6 / 3600)
     assert (cost.batch, cost.batch_markers) == (0, cost.markers)
+
+
+def test_estimate_counts_one_evaluation_a_step_for_the_adams_bashforth_scheme(tiny):
+    """The same run with time.integrator = "adams_bashforth3": its steps at its own stable step
+    (the viscous limit 3/11 as long), one rate evaluation each."""
+    runs = expand(load_campaign(tiny(replicas=1, end_time=0.1, sample_interval=0.05)))
+    config = runs[0].config
+    multistep = [dataclasses.replace(runs[0], config=config.replace(
+        time=dataclasses.replace(config.time, integrator="adams_bashforth3")))]
+    (midpoint,), (cost,) = estimate(runs, find_rate(rate=1e6)), estimate(multistep, find_rate(rate=1e6))
+    assert cost.steps == steps(multistep[0].config) >= midpoint.steps
+    assert cost.evaluations == cost.markers * cost.steps
+    assert cost.gpu_hours == pytest.approx(cost.evaluations / 1e6 / 3600)
 
 
 JITTERED_SPHERES = """

@@ -320,22 +320,27 @@ def test_cylinder_drift_converges_with_the_acoustic_time_step(device):
     shorter step's. Measured: 226 and 141 steps, lateral displacements 1.14e-3 w and 1.19e-3 w (4.3%
     apart), density errors 0.19% and 0.16%. Over whole runs at a = 5 dx the longer step moves the
     trajectory by up to 1% (reports/README.md, scales cpu_time_step and cpu_courant_long), so the
-    default stays 0.25."""
+    default stays 0.25. The Adams-Bashforth scheme at C = 0.4 (141 steps of one rate evaluation
+    each, a quarter of the midpoint rule's evaluations at 0.25) drifts 1.16e-3 w, 2.0% from the
+    midpoint rule at 0.25."""
     base = _held_cylinder("free")
     width, t_star = base.domain.width, convective_time(base.domain, base.fluid, base.body_force)
     displacements, steps = {}, {}
-    for courant in (0.25, 0.4):
-        config = dataclasses.replace(base, time=dataclasses.replace(base.time, courant=courant))
+    for scheme, courant in (("midpoint", 0.25), ("midpoint", 0.4), ("adams_bashforth3", 0.4)):
+        config = dataclasses.replace(base, time=dataclasses.replace(base.time, courant=courant, integrator=scheme))
         sim = Simulation(config, device=device)
-        steps[courant] = 0
+        steps[scheme, courant] = 0
         while sim.time < 0.3 * t_star:
             sim.step()
-            steps[courant] += 1
-        displacements[courant] = 0.4 - sim.bodies.sample()["position"][0, 1] / width
+            steps[scheme, courant] += 1
+        displacements[scheme, courant] = 0.4 - sim.bodies.sample()["position"][0, 1] / width
         assert np.max(np.abs(sim.fluid_state()["rho"] / config.fluid.density - 1)) < 0.01
-    assert steps[0.25] / steps[0.4] == pytest.approx(1.6, rel=0.05)
-    assert displacements[0.25] > 8e-4
-    assert displacements[0.4] == pytest.approx(displacements[0.25], rel=0.1)
+    reference = displacements["midpoint", 0.25]
+    assert steps["midpoint", 0.25] / steps["midpoint", 0.4] == pytest.approx(1.6, rel=0.05)
+    assert steps["adams_bashforth3", 0.4] == steps["midpoint", 0.4]
+    assert reference > 8e-4
+    assert displacements["midpoint", 0.4] == pytest.approx(reference, rel=0.1)
+    assert displacements["adams_bashforth3", 0.4] == pytest.approx(reference, rel=0.05)
 
 
 def test_laterally_held_body_without_rotation_neither_moves_across_nor_turns(device):

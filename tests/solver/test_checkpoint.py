@@ -13,10 +13,10 @@ class Interrupted(Exception):
     """Stands for the process being killed."""
 
 
-def batch(device):
+def batch(device, integrator="midpoint"):
     """Three replicas at an adaptive time step: a free sphere, a sphere pushed through the wall (it
     fails at the first health check) and plain fluid."""
-    adaptive = TimeConfig(end_time=1e-2, sample_interval=2.5e-3, control_interval=4)
+    adaptive = TimeConfig(end_time=1e-2, sample_interval=2.5e-3, control_interval=4, integrator=integrator)
     configs = [c.replace(time=adaptive) for c in (channel([sphere(5, 6)]), channel([sphere(6, 6)]), channel([]))]
     sim = BatchedSimulation(configs, device=device)
     x = sim.bodies.position.numpy()
@@ -32,13 +32,16 @@ def interrupt_after_samples(count):
     return observer
 
 
-def test_a_resumed_batch_ends_bit_for_bit_as_an_uninterrupted_one(device, tmp_path):
-    configs, reference = batch(device)
+@pytest.mark.parametrize("integrator", ["midpoint", "adams_bashforth3"])
+def test_a_resumed_batch_ends_bit_for_bit_as_an_uninterrupted_one(device, tmp_path, integrator):
+    """Also with the Adams-Bashforth scheme, whose rate history (fluid and bodies) and previous
+    step lengths the checkpoint keeps."""
+    configs, reference = batch(device, integrator)
     expected = reference.run()
     assert isinstance(expected[1], SimulationDiverged) and expected[0].attrs["steps"] > 20
 
     path = tmp_path / "batch.npz"
-    _, first = batch(device)
+    _, first = batch(device, integrator)
     with pytest.raises(Interrupted):
         first.run(interrupt_after_samples(3), checkpoint=path, checkpoint_interval=0.0)
     assert path.exists() and not list(tmp_path.glob("*.tmp-*"))

@@ -53,6 +53,8 @@ def test_frozen():
     (dict(initial_velocity="moving"), "initial_velocity: must be one of rest, steady"),
     (dict(time=TimeConfig(end_time=-1.0, sample_interval=0.1)), "time.end_time"),
     (dict(time=TimeConfig(end_time=1.0, sample_interval=0.1, control_interval=0)), "time.control_interval"),
+    (dict(time=TimeConfig(end_time=1.0, sample_interval=0.1, integrator="euler")),
+     "time.integrator: must be one of midpoint, adams_bashforth3"),
     (dict(body_force=(0, 0, 0)), "fluid.reference_velocity: must be given"),
     (dict(domain=BoxDomain(size=(1e-3, 1e-3, 1e-3)), body_force=(0, 0, 0)), "fluid.reference_velocity"),
 ])

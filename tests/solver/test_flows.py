@@ -1,10 +1,14 @@
 """Laminar flows against their analytical solutions (paper section 3.1), at about 20 markers across."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from solver import ChannelDomain, FluidConfig, Simulation, SimulationConfig, TimeConfig
+from ensemble.estimate import steps
 from solver.geometry import velocity_at
+from solver.integrator import EVALUATIONS_PER_STEP
 from solver.validation import POISEUILLE_TIMES, error_table, minimal_periodic_extent, pipe_poiseuille_config, transient_poiseuille_config
 
 
@@ -15,6 +19,21 @@ def test_transient_plane_poiseuille_table1(device):
     table = error_table(transient_poiseuille_config(markers_across=20), POISEUILLE_TIMES, device=device)
     assert list(table.time) == pytest.approx(list(POISEUILLE_TIMES))
     assert table.error_over_max_now.max() < 0.02, table.to_string()
+
+
+def test_transient_plane_poiseuille_with_adams_bashforth(device):
+    """The same start-up to t = 0.5 s with the one-evaluation Adams-Bashforth scheme
+    (solver.integrator): within 0.05 percentage points of the midpoint rule's errors (0.66, 0.44,
+    0.33 %). Its viscous limit is 3/11 of the midpoint rule's, and this slow viscous flow's step
+    is the viscous one: 1.9 times the steps (750 against 395), so about the same evaluations
+    (750 against 790). The scheme pays only where the acoustic limit binds (migration runs)."""
+    base = transient_poiseuille_config(markers_across=20, end_time=0.5)
+    config = base.replace(time=dataclasses.replace(base.time, integrator="adams_bashforth3"))
+    table = error_table(config, POISEUILLE_TIMES[:3], device=device)
+    assert list(table.time) == pytest.approx(list(POISEUILLE_TIMES[:3]))
+    np.testing.assert_allclose(table.error_over_max_now.values, [0.0066, 0.0044, 0.0033], rtol=0, atol=5e-4,
+                               err_msg=table.to_string())
+    assert table.attrs["steps"] * EVALUATIONS_PER_STEP["adams_bashforth3"] <= steps(base) * EVALUATIONS_PER_STEP["midpoint"]
 
 
 def test_steady_pipe_poiseuille(device):

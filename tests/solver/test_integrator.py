@@ -1,10 +1,15 @@
-"""The step as launched: the time step on the device, and captured steps (CUDA graphs)."""
+"""The step as launched: the time step on the device, captured steps (CUDA graphs), and the
+Adams-Bashforth scheme's weights, history and limits."""
+
+import dataclasses
 
 import numpy as np
 import pytest
 import warp as wp
 
 from solver import BodyConfig, BoxDomain, FluidConfig, Simulation, SimulationConfig, TimeConfig
+from solver.integrator import EVALUATIONS_PER_STEP, adams_bashforth_weights
+from solver.simulation import step_limits
 
 DX = 1e-4
 
@@ -52,3 +57,81 @@ def test_a_changed_time_step_moves_the_markers_by_the_new_step(device):
         integrator.advance_stage(1.0, last_stage=False)
         moved = m.x.numpy()[fluid] - start[fluid]
         np.testing.assert_allclose(moved, np.tile(speed * dt, (fluid.sum(), 1)), rtol=0, atol=1e-6 * DX)
+
+
+def test_adams_bashforth_weights_integrate_the_quadratic_through_the_rates():
+    """Constant steps give the textbook 23/12, -16/12, 5/12; unequal steps integrate a quadratic
+    rate exactly over the step (three rates) and a linear one with two; none is Euler."""
+    assert adams_bashforth_weights(0.1, [0.1, 0.1]) == pytest.approx((23 / 12, -16 / 12, 5 / 12), rel=1e-12)
+    assert adams_bashforth_weights(0.1, [0.1]) == pytest.approx((1.5, -0.5, 0.0), rel=1e-12)
+    assert adams_bashforth_weights(0.1, []) == (1.0, 0.0, 0.0)
+    rate = np.poly1d([3.0, -2.0, 0.5])  # f(t) = 3 t^2 - 2 t + 0.5
+    t_now, step, previous = 0.7, 0.13, [0.2, 0.05]
+    times = [t_now, t_now - previous[0], t_now - previous[0] - previous[1]]
+    weights = adams_bashforth_weights(step, previous)
+    exact = rate.integ()(t_now + step) - rate.integ()(t_now)
+    assert step * sum(w * rate(t) for w, t in zip(weights, times)) == pytest.approx(exact, rel=1e-12)
+
+
+def adams_bashforth(config: SimulationConfig) -> SimulationConfig:
+    return config.replace(time=dataclasses.replace(config.time, integrator="adams_bashforth3"))
+
+
+def test_adams_bashforth_history_starts_afresh_after_a_step_of_another_length(device):
+    """Euler, then second order, then third; a step cut to a tenth (as before a sample time)
+    and the full step after it each start the history again."""
+    sim = Simulation(adams_bashforth(sphere_in_box()), device=device)
+    dt = sim.dt
+    seen = []
+    for step in (dt, dt, dt, dt / 10, dt, dt, dt):
+        sim.step(step)
+        seen.append(tuple(round(w, 9) for w in sim.integrator.weights.numpy().astype(float)))
+    third = (round(23 / 12, 6), round(-16 / 12, 6), round(5 / 12, 6))
+    assert [tuple(round(w, 6) for w in s) for s in seen] == [
+        (1.0, 0.0, 0.0), (1.5, -0.5, 0.0), third, (1.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.5, -0.5, 0.0), third]
+    assert EVALUATIONS_PER_STEP["adams_bashforth3"] == 1 and EVALUATIONS_PER_STEP["midpoint"] == 2
+    assert sim.markers.x0 is None, "a one-step scheme keeps no start state"
+
+
+def test_adams_bashforth_viscous_limit_is_three_elevenths_of_the_midpoint_rules():
+    """The scheme is stable on the negative real axis to 6/11 (the midpoint rule to 2), so its
+    viscous limit is 3/11 as long; the acoustic limit is the same."""
+    config = sphere_in_box()
+    midpoint, multistep = (step_limits(c, 1e-3, 1.0) for c in (config, adams_bashforth(config)))
+    assert multistep.viscous == pytest.approx(3 / 11 * midpoint.viscous, rel=1e-12)
+    assert multistep.acoustic == midpoint.acoustic
+
+
+def test_adams_bashforth_keeps_a_torque_free_body_s_energy_and_angular_momentum(device):
+    """The bodies' multistep kernel on Eqs. 14-17 with no load (the midpoint rule's test in
+    test_bodies): principal moments (1, 2, 3) x J0, a generic spin, 5000 steps of one evaluation
+    each; kinetic energy and world angular momentum kept to 1e-4, q a unit quaternion."""
+    from solver import shapes
+    from solver.integrator import adams_bashforth_weights as weights_of
+    body = BodyConfig(shape="ellipsoid", radii=(2 * DX, 3 * DX, 4 * DX), position=(6 * DX,) * 3,
+                      angular_velocity=(30.0, 2.0, 40.0))
+    config = SimulationConfig(domain=BoxDomain(size=(12 * DX,) * 3), spacing=DX, fluid=FluidConfig(reference_velocity=1e-3),
+                              time=TimeConfig(end_time=0.05, sample_interval=0.05, integrator="adams_bashforth3"),
+                              bodies=(body,))
+    sim = Simulation(config, device=device)
+    b, integrator = sim.bodies, sim.integrator
+    inertia = np.array([1.0, 2.0, 3.0]) * b.inertia.numpy()[0].min()
+    b.inertia.assign(inertia[None, :].astype(np.float32))
+    b.omega.assign(np.array([[30.0, 2.0, 40.0]], dtype=np.float32))
+
+    def invariants():
+        q, w = b.orientation.numpy()[0].astype(float), b.omega.numpy()[0].astype(float)
+        return 0.5 * w @ (inertia * w), shapes.rotation_matrix(q) @ (inertia * w)
+
+    e0, l0 = invariants()
+    q_start = b.orientation.numpy()[0].copy()
+    dt = 2e-4
+    integrator.set_time_step(dt)
+    for k in range(5000):  # t = 1 s, |w| = 50 rad/s: about 8 turns of the spin
+        integrator.weights.assign(np.array(weights_of(dt, [dt] * min(k, 2)), dtype=np.float32))
+        b.advance_multistep(integrator.time_step, integrator.weights, integrator.body_history, sim.active)
+    e1, l1 = invariants()
+    assert e1 == pytest.approx(e0, rel=1e-4)
+    np.testing.assert_allclose(l1, l0, rtol=0, atol=1e-4 * np.linalg.norm(l0))
+    assert np.linalg.norm(b.orientation.numpy()[0]) == pytest.approx(1.0, abs=1e-6)
+    assert np.abs(b.orientation.numpy()[0] - q_start).max() > 0.1, "the body must have turned"
