@@ -223,20 +223,22 @@ class BodySystem:
 
     def advance_multistep(self, time_step: wp.array, weights: wp.array, history: dict, active: wp.array) -> None:
         """One Adams-Bashforth step of time_step[0] [s] with ``weights`` for the bodies of the replicas
-        ``active`` marks; ``history`` holds the rates of the two steps before (names as
-        ``multistep_history``), which move one step back."""
+        ``active`` marks, the impulses included; ``history`` holds the loads and rates of the two
+        steps before (names as ``multistep_history``), which move one step back."""
         h = history
         wp.launch(bk.advance_bodies_multistep, dim=self.count, device=self.device, inputs=[
             self.params, self.replica, active, self.motion, self.planar, self.mass, self.inertia, self.drive_force,
             self.force, self.torque, self.lub_force, time_step, weights,
-            h["accel_1"], h["accel_2"], h["dw_1"], h["dw_2"], h["dq_1"], h["dq_2"],
-            self.position, self.wraps, self.velocity, self.orientation, self.omega, self.accel, self.alpha])
+            h["load_1"], h["load_2"], h["torque_1"], h["torque_2"], h["dw_1"], h["dw_2"], h["dq_1"], h["dq_2"],
+            self.position, self.wraps, self.velocity, self.orientation, self.omega, self.accel, self.alpha,
+            self.impulse, self.angular_impulse])
 
     def multistep_history(self) -> dict:
-        """Zeroed arrays for the rates of the two steps before: linear acceleration, angular
+        """Zeroed arrays for the two steps before: load and torque (world frame), angular
         acceleration (body frame) and quaternion rate, by name."""
         return {f"{name}_{level}": wp.zeros(self.count, dtype=dtype, device=self.device)
-                for name, dtype in (("accel", wp.vec3), ("dw", wp.vec3), ("dq", wp.quat)) for level in (1, 2)}
+                for name, dtype in (("load", wp.vec3), ("torque", wp.vec3), ("dw", wp.vec3), ("dq", wp.quat))
+                for level in (1, 2)}
 
     def accumulate_impulse(self, time_step: wp.array) -> None:
         """Adds the step of time_step[0] [s] just taken to the impulses since the last sample (the

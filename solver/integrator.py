@@ -276,8 +276,6 @@ class AdamsBashforthIntegrator(Integrator):
         self._launch(sph.advance_fluid_multistep, [
             self.cells.grid, m.kind, m.replica, self.active, m.transport_velocity, m.dv_dt, m.drho_dt, self.time_step,
             self.weights, self.dv_dt_1, self.dv_dt_2, self.drho_dt_1, self.drho_dt_2, m.x, m.v, m.rho])
-        if bodies:
-            bodies.accumulate_impulse(self.time_step)
 
     def checkpoint_arrays(self) -> dict[str, np.ndarray]:
         arrays = {name: getattr(self, name).numpy() for name in self.FLUID_HISTORY}

@@ -264,21 +264,42 @@ def advance_bodies_multistep(params: BodyParams, body_replica: wp.array(dtype=wp
                              force: wp.array(dtype=wp.vec3), torque: wp.array(dtype=wp.vec3),
                              lub_force: wp.array(dtype=wp.vec3), time_step: wp.array(dtype=float),
                              weights: wp.array(dtype=float),
-                             accel_1: wp.array(dtype=wp.vec3), accel_2: wp.array(dtype=wp.vec3),
+                             load_1: wp.array(dtype=wp.vec3), load_2: wp.array(dtype=wp.vec3),
+                             torque_1: wp.array(dtype=wp.vec3), torque_2: wp.array(dtype=wp.vec3),
                              dw_1: wp.array(dtype=wp.vec3), dw_2: wp.array(dtype=wp.vec3),
                              dq_1: wp.array(dtype=wp.quat), dq_2: wp.array(dtype=wp.quat),
                              x: wp.array(dtype=wp.vec3), wraps: wp.array(dtype=wp.vec3i), v: wp.array(dtype=wp.vec3),
                              q: wp.array(dtype=wp.quat), w: wp.array(dtype=wp.vec3),
-                             accel: wp.array(dtype=wp.vec3), alpha: wp.array(dtype=wp.vec3)):
-    """One Adams-Bashforth step of Newton-Euler in place (the fluid's scheme, sph.advance_fluid_multistep):
-    V, w' and q take y + dt (w0 f + w1 f_1 + w2 f_2) from the rates now and of the two steps
-    before (accel_1, dw_1, dq_1 and accel_2, ...), which then move one step back; the centre
-    takes X + dt V + dt^2 / 2 dV/dt. q is renormalised. The motion modes and the wrapping are
-    those of advance_bodies; dt = time_step[0] [s], ``weights`` on the device.
+                             accel: wp.array(dtype=wp.vec3), alpha: wp.array(dtype=wp.vec3),
+                             impulse: wp.array(dtype=wp.vec3), angular_impulse: wp.array(dtype=wp.vec3)):
+    """One Adams-Bashforth step of Newton-Euler in place (the fluid's scheme, sph.advance_fluid_multistep).
+
+    V takes V + dt F_w / M with F_w = w0 F + w1 F_1 + w2 F_2 the weighted load (pair force, sphere
+    lubrication and drive, as in advance_bodies) of now and the two steps before; w' and q take
+    y + dt (w0 f + w1 f_1 + w2 f_2) of their rates (Eqs. 14-15); the centre takes X + dt V +
+    dt^2 / 2 F / M; q is renormalised. The histories then move one step back. The impulses add
+    dt F_w and dt T_w, the loads that advanced the body, so a sample interval's mean force is its
+    momentum change (as with accumulate_impulse for the midpoint rule). The motion modes and the
+    wrapping are those of advance_bodies; dt = time_step[0] [s], ``weights`` on the device.
     """
     k = wp.tid()
     if active[body_replica[k]] == 0:
         return
+    dt = time_step[0]
+    w0 = weights[0]
+    w1 = weights[1]
+    w2 = weights[2]
+    load = force[k] + lub_force[k] + drive_force[k]
+    l1 = load_1[k]
+    t1 = torque_1[k]
+    load_w = load * w0 + l1 * w1 + load_2[k] * w2
+    torque_w = torque[k] * w0 + t1 * w1 + torque_2[k] * w2
+    load_2[k] = l1
+    load_1[k] = load
+    torque_2[k] = t1
+    torque_1[k] = torque[k]
+    impulse[k] = impulse[k] + load_w * dt
+    angular_impulse[k] = angular_impulse[k] + torque_w * dt
     mode = motion[k]
     if mode == MOTION_FIXED:
         v[k] = wp.vec3(0.0)
@@ -286,17 +307,10 @@ def advance_bodies_multistep(params: BodyParams, body_replica: wp.array(dtype=wp
         accel[k] = wp.vec3(0.0)
         alpha[k] = wp.vec3(0.0)
         return
-    dt = time_step[0]
-    w0 = weights[0]
-    w1 = weights[1]
-    w2 = weights[2]
-    a_lin = linear_acceleration(mode, planar[k], mass[k], force[k] + lub_force[k] + drive_force[k])
-    a1 = accel_1[k]
+    a_lin = linear_acceleration(mode, planar[k], mass[k], load)
     x_start = x[k]
     centre, count = wrapped_centre(params, x_start + v[k] * dt + a_lin * (0.5 * dt * dt), wraps[k])
-    v[k] = v[k] + (a_lin * w0 + a1 * w1 + accel_2[k] * w2) * dt
-    accel_2[k] = a1
-    accel_1[k] = a_lin
+    v[k] = v[k] + linear_acceleration(mode, planar[k], mass[k], load_w) * dt
     accel[k] = a_lin
     x[k] = centre
     if lateral_held(mode):
@@ -325,9 +339,9 @@ def advance_bodies_multistep(params: BodyParams, body_replica: wp.array(dtype=wp
 def accumulate_impulse(force: wp.array(dtype=wp.vec3), lub_force: wp.array(dtype=wp.vec3),
                        drive_force: wp.array(dtype=wp.vec3), torque: wp.array(dtype=wp.vec3),
                        time_step: wp.array(dtype=float), impulse: wp.array(dtype=wp.vec3), angular_impulse: wp.array(dtype=wp.vec3)):
-    """Adds one step's impulse, dt F and dt T with the loads of the step's last (midpoint) stage,
-    the loads that advanced the body over the step, to each body's running sums [N s], [N m s];
-    dt = time_step[0] [s]."""
+    """Adds one midpoint-rule step's impulse, dt F and dt T with the loads of the step's last
+    (midpoint) stage, the loads that advanced the body over the step, to each body's running sums
+    [N s], [N m s]; dt = time_step[0] [s]. (advance_bodies_multistep adds its own.)"""
     k = wp.tid()
     dt = time_step[0]
     impulse[k] = impulse[k] + (force[k] + lub_force[k] + drive_force[k]) * dt

@@ -20,6 +20,14 @@ def box(bodies, size=12, end_time=0.05, **changes):
                             time=TimeConfig(end_time=end_time, sample_interval=end_time), bodies=tuple(bodies), **changes)
 
 
+#: Both time integrators (solver.integrator): the tests of behaviour every scheme must keep run with each.
+INTEGRATORS = pytest.mark.parametrize("integrator", ["midpoint", "adams_bashforth3"])
+
+
+def scheme(config: SimulationConfig, integrator: str) -> SimulationConfig:
+    return config.replace(time=dataclasses.replace(config.time, integrator=integrator))
+
+
 def test_torque_free_body_conserves_energy_and_angular_momentum(device):
     """Eqs. 14-17 with no load, principal moments (1, 2, 3) x J0 and a generic spin: the midpoint
     rule keeps the kinetic energy and the world angular momentum to 1e-4 over ~16 turns."""
@@ -58,10 +66,11 @@ def _momenta(sim) -> tuple[np.ndarray, np.ndarray]:
             sim.bodies.masses[0] * sim.bodies.sample()["velocity"][0])
 
 
-def test_fluid_and_body_exchange_momentum_exactly(device):
+@INTEGRATORS
+def test_fluid_and_body_exchange_momentum_exactly(device, integrator):
     """Periodic box, no walls, no body force: a moving sphere hands its momentum to the fluid, and
     the total (fluid plus body) stays what it was to float32 round-off."""
-    sim = Simulation(box([BodyConfig.sphere(3 * DX, (6 * DX,) * 3, velocity=(1e-3, 2e-4, 0.0))]), device=device)
+    sim = Simulation(scheme(box([BodyConfig.sphere(3 * DX, (6 * DX,) * 3, velocity=(1e-3, 2e-4, 0.0))]), integrator), device=device)
     fluid0, body0 = _momenta(sim)
     for _ in range(30):
         sim.step()
@@ -70,31 +79,34 @@ def test_fluid_and_body_exchange_momentum_exactly(device):
     np.testing.assert_allclose(fluid1 + body1, fluid0 + body0, rtol=0, atol=1e-6 * np.linalg.norm(body0))
 
 
-def test_momentum_exchange_stays_exact_while_the_body_crosses_a_periodic_face(device):
+@INTEGRATORS
+def test_momentum_exchange_stays_exact_while_the_body_crosses_a_periodic_face(device, integrator):
     """Fluid streaming at U = 2 mm/s along x through the periodic box, a sphere at 1.25 U whose
     centre crosses the x face after a few steps (under 0.1 dx a step): every pair force still acts on
     both of its markers, so the total momentum stays what it was to float32 round-off while BCE
     and fluid markers cross the face between binnings."""
     u = 2e-3
     sphere = BodyConfig.sphere(3 * DX, (11.7 * DX, 6 * DX, 6 * DX), velocity=(1.25 * u, 0.0, 0.0))
-    sim = Simulation(box([sphere]), device=device)
+    sim = Simulation(scheme(box([sphere]), integrator), device=device)
     v = np.zeros((sim.fluid_count, 3))
     v[:, 0] = u
     sim.set_fluid_velocities(v)
     start = sum(_momenta(sim))
     relative = sim.bodies.masses[0] * 0.25 * u
-    for _ in range(40):
+    while sim.time < 1.6 * DX / (1.25 * u):  # 26 steps of the midpoint rule, 96 of the viscous-limited multistep
         sim.step()
     assert sim.bodies.sample()["position"][0, 0] > 13 * DX, "the centre must have crossed the face"
     np.testing.assert_allclose(sum(_momenta(sim)), start, rtol=0, atol=1e-5 * relative)
 
 
-def test_mean_force_is_the_impulse_that_changed_the_momentum(device):
+@INTEGRATORS
+def test_mean_force_is_the_impulse_that_changed_the_momentum(device, integrator):
     """body_mean_force over each sample interval is the impulse of the loads that advanced the
     body: M (V_k - V_k-1) = mean F_k (t_k - t_k-1) for a free sphere slowing down in fluid at rest,
-    to float32 round-off, while the last stage's force alone does not give it."""
+    to float32 round-off, while the last stage's force alone does not give it. With the
+    Adams-Bashforth scheme the impulse is that of its weighted loads."""
     sphere = BodyConfig.sphere(3 * DX, (6 * DX,) * 3, velocity=(1e-3, 2e-4, 0.0))
-    config = box([sphere]).replace(time=TimeConfig(end_time=0.12, sample_interval=0.03))
+    config = box([sphere]).replace(time=TimeConfig(end_time=0.12, sample_interval=0.03, integrator=integrator))
     sim = Simulation(config, device=device)
     ds = sim.run()
     assert ds.step.values[1] > 5, "several steps to a sample interval"
@@ -106,20 +118,22 @@ def test_mean_force_is_the_impulse_that_changed_the_momentum(device):
     assert np.abs(last_stage - momentum_change).max() > 1e-2 * scale
 
 
-def test_neutrally_buoyant_sphere_at_rest_stays_put(device):
-    sim = Simulation(box([BodyConfig.sphere(3 * DX, (6 * DX,) * 3)], end_time=0.1), device=device)
+@INTEGRATORS
+def test_neutrally_buoyant_sphere_at_rest_stays_put(device, integrator):
+    sim = Simulation(scheme(box([BodyConfig.sphere(3 * DX, (6 * DX,) * 3)], end_time=0.1), integrator), device=device)
     ds = sim.run()
     drift = np.linalg.norm(ds.body_position.values[-1, 0] - ds.body_position.values[0, 0])
     assert drift < 1e-4 * DX
     assert np.abs(ds.body_velocity.values).max() < 1e-8
 
 
-def test_body_crosses_the_periodic_boundary_and_travel_is_unwrapped(device):
+@INTEGRATORS
+def test_body_crosses_the_periodic_boundary_and_travel_is_unwrapped(device, integrator):
     """Fluid and sphere in uniform motion at U along x: after 1.25 box lengths the unwrapped travel
     is U t, while the stored centre stays in the box."""
     u = 3e-3  # Mach 0.3 against c_s = 10 mm/s: fewer steps per box length
     config = box([BodyConfig.sphere(3 * DX, (6 * DX,) * 3, velocity=(u, 0.0, 0.0))], end_time=0.5)
-    sim = Simulation(config, device=device)
+    sim = Simulation(scheme(config, integrator), device=device)
     v = np.zeros((sim.fluid_count, 3))
     v[:, 0] = u
     sim.set_fluid_velocities(v)
@@ -190,34 +204,37 @@ def _couette(body, **changes):
         bodies=(body,), **changes)
 
 
-def test_free_sphere_in_shear_spins_up_to_half_the_vorticity(device):
+@INTEGRATORS
+def test_free_sphere_in_shear_spins_up_to_half_the_vorticity(device, integrator):
     """A torque-free sphere in simple shear rotates at half the vorticity, -gamma/2 about z (Stokes;
     Mikulencak & Morris 2004 for the small finite-Re correction). Released without rotation at the
     channel centre, it spins up within 10% of -gamma/2 after about 8 spin-up times rho a^2 / 15 mu
     (measured: 1.05 gamma/2 with a/w = 0.15 here). Without the rotational-traction term of
     kernels.bodies.sum_body_loads it spins at about 1.5 gamma/2."""
     config = _couette(BodyConfig.sphere(3 * DX, (6 * DX, 10 * DX, 6 * DX), angular_velocity=(0.0, 0.0, 0.0)))
-    ds = Simulation(config, device=device).run()
+    ds = Simulation(scheme(config, integrator), device=device).run()
     shear = 2e-3 / (20 * DX)
     omega = ds.body_angular_velocity.values[-1, 0]
     assert omega[2] == pytest.approx(-0.5 * shear, rel=0.10)
     assert np.abs(omega[:2]).max() < 0.05 * 0.5 * shear
 
 
-def test_rotation_suppressed_sphere_does_not_rotate(device):
+@INTEGRATORS
+def test_rotation_suppressed_sphere_does_not_rotate(device, integrator):
     config = _couette(BodyConfig.sphere(3 * DX, (6 * DX, 10 * DX, 6 * DX), motion="no_rotation"))
-    ds = Simulation(config, device=device).run()
+    ds = Simulation(scheme(config, integrator), device=device).run()
     assert np.all(ds.body_angular_velocity.values == 0)
     assert np.all(ds.body_quaternion.values[..., 3] == 1)
     assert np.abs(ds.body_torque.values[-1, 0, 2]) > 0, "the fluid exerts a torque that is not allowed to act"
 
 
-def test_fixed_sphere_stays_and_reports_the_drag(device):
+@INTEGRATORS
+def test_fixed_sphere_stays_and_reports_the_drag(device, integrator):
     """A fixed sphere on the axis of a pipe flow stays where it is and feels a drag along the flow."""
     config = SimulationConfig(domain=PipeDomain(radius=10 * DX, length=12 * DX), spacing=DX, body_force=(1e-2, 0, 0),
                               initial_velocity="steady", time=TimeConfig(end_time=0.02, sample_interval=0.02),
                               bodies=(BodyConfig.sphere(3 * DX, (6 * DX, 0.0, 0.0), motion="fixed"),))
-    ds = Simulation(config, device=device).run()
+    ds = Simulation(scheme(config, integrator), device=device).run()
     assert np.all(ds.body_position.values[-1] == ds.body_position.values[0])
     assert np.all(ds.body_velocity.values == 0)
     fx, fy, fz = ds.body_force.values[-1, 0]
