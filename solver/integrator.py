@@ -87,6 +87,8 @@ class Integrator:
 
     #: The scheme's name in TimeConfig.integrator.
     scheme = ""
+    #: Whether the scheme needs the markers' start-of-step state (DeviceMarkers x0, v0, rho0).
+    needs_start_state = False
 
     def __init__(self, markers: DeviceMarkers, cells: CellList, params: sph.SPHParams, walls, device,
                  active: wp.array, driving: Driving, bodies: BodySystem | None = None, capture: bool = False):
@@ -187,6 +189,7 @@ class MidpointIntegrator(Integrator):
     """The explicit midpoint rule (module docstring): two rate evaluations a step."""
 
     scheme = "midpoint"
+    needs_start_state = True
 
     def advance_stage(self, fraction: float, last_stage: bool) -> None:
         """The fluid's state ``fraction`` of the time step on from the step's start with the current

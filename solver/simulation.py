@@ -148,10 +148,10 @@ class BatchedSimulation:
         markers, self.layout = stack_replicas(sets)
         self.replica_marker_counts = [s.count for s in sets]
         self.replica_fluid_counts = [int(np.sum(s.kinds == FLUID)) for s in sets]
-        scheme = SCHEMES[self.config.time.integrator]
+        integrator = SCHEMES[self.config.time.integrator]
         self.markers = DeviceMarkers.from_markers(markers, self.config.fluid.density, self.device,
                                                   replica=self.layout.replica,
-                                                  start_state=scheme.scheme == "midpoint")
+                                                  start_state=integrator.needs_start_state)
         self.cells = CellList(markers.origin, markers.extent, markers.periodic,
                               CELL_MARGIN * self.config.kernel_support, markers.count, self.device,
                               reach=neighbour_reach, replicas=len(configs))
@@ -163,7 +163,7 @@ class BatchedSimulation:
         self.active = wp.ones(len(configs), dtype=wp.int32, device=self.device)
         self.failures: list[SimulationDiverged | None] = [None] * len(configs)
         self.driving = Driving(self.config, len(configs), self.device)
-        self.integrator = scheme(self.markers, self.cells, sph_params(self.config), walls, self.device,
+        self.integrator = integrator(self.markers, self.cells, sph_params(self.config), walls, self.device,
                                      self.active, self.driving, self.bodies, capture=capture_steps)
         if self.bodies:
             self.bodies.place_markers(self.markers, self.cells.grid)
