@@ -109,6 +109,10 @@ class Integrator:
         self._time_step_value: float | None = None
         self._graphs: dict[bool, object] = {}
         self._launched: set[bool] = set()
+        #: The scheme's own device state that the next step reads, by checkpoint name, and the
+        #: per-marker part of it, which follows the markers when they are sorted.
+        self.history: dict[str, wp.array] = {}
+        self.sorted_history: list[wp.array] = []
 
     def _launch(self, kernel, inputs):
         wp.launch(kernel, dim=self.m.count, inputs=inputs, device=self.device)
@@ -138,8 +142,9 @@ class Integrator:
         wp.copy(m.rho, rho_new)
 
     def sort(self) -> None:
-        """Wraps the positions into the box, re-bins the markers and reorders every marker array by cell."""
-        self.m.reorder(self.cells.build(self.m.x, self.m.replica))
+        """Wraps the positions into the box, re-bins the markers and reorders every marker array
+        (the scheme's per-marker history included) by cell."""
+        self.m.reorder(self.cells.build(self.m.x, self.m.replica), also=self.sorted_history)
 
     def set_time_step(self, dt: float) -> None:
         """Makes dt [s] the device's time step (copied only when it changes)."""
@@ -174,8 +179,8 @@ class Integrator:
         raise NotImplementedError
 
     def checkpoint_arrays(self) -> dict[str, np.ndarray]:
-        """Host copies of the scheme's own state that the next step reads (none for a one-step scheme)."""
-        return {}
+        """Host copies of ``history`` (none for a one-step scheme)."""
+        return {name: a.numpy() for name, a in self.history.items()}
 
     def checkpoint_meta(self) -> dict:
         """The scheme's own host state, JSON-able."""
@@ -183,6 +188,8 @@ class Integrator:
 
     def restore(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
         """Takes back what ``checkpoint_arrays`` and ``checkpoint_meta`` returned."""
+        for name, a in self.history.items():
+            a.assign(arrays[name])
 
 
 class MidpointIntegrator(Integrator):
@@ -233,9 +240,6 @@ class AdamsBashforthIntegrator(Integrator):
 
     scheme = "adams_bashforth3"
 
-    #: Device arrays of the rate history, as checkpoints name them.
-    FLUID_HISTORY = ("dv_dt_1", "dv_dt_2", "drho_dt_1", "drho_dt_2")
-
     def __init__(self, markers: DeviceMarkers, *args, **kwargs):
         super().__init__(markers, *args, **kwargs)
         n = markers.count
@@ -244,14 +248,12 @@ class AdamsBashforthIntegrator(Integrator):
         self.drho_dt_1 = wp.zeros(n, dtype=float, device=self.device)
         self.drho_dt_2 = wp.zeros(n, dtype=float, device=self.device)
         self.body_history = self.bodies.multistep_history() if self.bodies else {}
+        fluid = {name: getattr(self, name) for name in ("dv_dt_1", "dv_dt_2", "drho_dt_1", "drho_dt_2")}
+        self.history = {**fluid, **{f"bodies.{name}": a for name, a in self.body_history.items()}}
+        self.sorted_history = list(fluid.values())
         self.previous_steps: list[float] = []
         self.weights = wp.zeros(3, dtype=float, device=self.device)
         self._weights_value: tuple | None = None
-
-    def sort(self) -> None:
-        """As Integrator.sort, the rate history reordered with the markers."""
-        self.m.reorder(self.cells.build(self.m.x, self.m.replica),
-                       also=[getattr(self, name) for name in self.FLUID_HISTORY])
 
     def step(self, dt: float, reinitialise: bool) -> None:
         previous = self.previous_steps
@@ -280,19 +282,11 @@ class AdamsBashforthIntegrator(Integrator):
             self.cells.grid, m.kind, m.replica, self.active, m.transport_velocity, m.dv_dt, m.drho_dt, self.time_step,
             self.weights, self.dv_dt_1, self.dv_dt_2, self.drho_dt_1, self.drho_dt_2, m.x, m.v, m.rho])
 
-    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
-        arrays = {name: getattr(self, name).numpy() for name in self.FLUID_HISTORY}
-        arrays.update({f"bodies.{name}": a.numpy() for name, a in self.body_history.items()})
-        return arrays
-
     def checkpoint_meta(self) -> dict:
-        return {"scheme": self.scheme, "previous_steps": list(self.previous_steps)}
+        return {"previous_steps": list(self.previous_steps)}
 
     def restore(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
-        for name in self.FLUID_HISTORY:
-            getattr(self, name).assign(arrays[name])
-        for name, a in self.body_history.items():
-            a.assign(arrays[f"bodies.{name}"])
+        super().restore(arrays, meta)
         self.previous_steps = list(meta["previous_steps"])
 
 

@@ -399,7 +399,7 @@ class BatchedSimulation:
             raise ckpt.CheckpointMismatch(f"checkpoint {path} lacks the state of the flow-rate control; "
                                           f"delete it to start afresh")
         integrator = ckpt.unprefixed("integrator", arrays)
-        if any(name not in integrator for name in self.integrator.checkpoint_arrays()):
+        if any(name not in integrator for name in self.integrator.history):
             raise ckpt.CheckpointMismatch(f"checkpoint {path} lacks the {self.integrator.scheme} integrator's "
                                           f"rate history; delete it to start afresh")
         ckpt.assign_arrays(self.markers, CHECKPOINT_FIELDS, markers)
