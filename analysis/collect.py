@@ -3,7 +3,8 @@
 The store layout and the run datasets are those of docs/data-format.md. Runs with different body
 counts, profile bins or sample times are padded with NaN to the largest body count, the largest
 profile-bin count and the union of sample times. A run is collected when its status is "done" and
-its result.nc exists; the others are listed in the dataset's attributes.
+its result.nc exists, and on request a run in progress from its interim.nc (its samples up to its
+batch's last checkpoint); the others are listed in the dataset's attributes.
 """
 
 from __future__ import annotations
@@ -78,6 +79,7 @@ def run_states(campaign_dir, manifest: dict) -> dict[str, dict]:
         status_path = run_dir / "status.json"
         status = _read_json(status_path) if status_path.is_file() else {"state": "missing"}
         status["has_result"] = (run_dir / "result.nc").is_file()
+        status["has_interim"] = (run_dir / "interim.nc").is_file()
         states[run["id"]] = status
     return states
 
@@ -185,27 +187,37 @@ def _seeds(values: list) -> np.ndarray:
     return np.array([str(v) for v in values], dtype=object)
 
 
-def collect(campaign_dir, *, lazy: bool | None = None) -> xr.Dataset:
+def collect(campaign_dir, *, lazy: bool | None = None, in_progress: bool = False) -> xr.Dataset:
     """One dataset of the campaign's finished runs, dims (run, body, time), run parameters as coordinates.
 
     ``lazy``: open the results through dask (files stay open) instead of loading them; ``None``
-    chooses lazy when the results add up to more than ``LAZY_ABOVE_BYTES``. Coordinates along
-    ``run``: ``run_id``, ``replica``, ``seed``, every manifest parameter (named by its dotted key),
-    the runs' physical attributes (radius or width, length, density, viscosity, mean_velocity,
-    reynolds_number). Provenance from status.json (wall_time, device, ...) and ``body_count`` are
-    run-wise variables. Attributes list the failed and missing runs.
+    chooses lazy when the results add up to more than ``LAZY_ABOVE_BYTES``. ``in_progress``: also
+    collect the runs not yet done that have an interim.nc (``pinch collect --in-progress`` writes
+    them from the checkpoints), with their samples so far. Coordinates along ``run``: ``run_id``,
+    ``replica``, ``seed``, every manifest parameter (named by its dotted key), the runs' physical
+    attributes (radius or width, length, density, viscosity, mean_velocity, reynolds_number).
+    Provenance from status.json (wall_time, device, ...; for a run in progress its stepping time
+    and last sample time so far), ``body_count`` and ``in_progress`` (1 for a run in progress) are
+    run-wise variables. Attributes list the failed, missing and in-progress runs.
     """
     campaign_dir = Path(campaign_dir)
     manifest = read_manifest(campaign_dir)
     states = run_states(campaign_dir, manifest)
-    done = [run for run in manifest["runs"] if states[run["id"]].get("state") == "done" and states[run["id"]]["has_result"]]
-    done_ids = {run["id"] for run in done}
-    failed = [run["id"] for run in manifest["runs"] if states[run["id"]].get("state") == "failed"]
-    missing = [run["id"] for run in manifest["runs"] if run["id"] not in done_ids and run["id"] not in failed]
+    finished = {run["id"] for run in manifest["runs"]
+                if states[run["id"]].get("state") == "done" and states[run["id"]]["has_result"]}
+    going = {run["id"] for run in manifest["runs"]
+             if in_progress and run["id"] not in finished and states[run["id"]]["has_interim"]}
+    done = [run for run in manifest["runs"] if run["id"] in finished or run["id"] in going]
+    failed = [run["id"] for run in manifest["runs"]
+              if states[run["id"]].get("state") == "failed" and run["id"] not in going]
+    missing = [run["id"] for run in manifest["runs"]
+               if run["id"] not in finished and run["id"] not in going and run["id"] not in failed]
     if not done:
         raise ValueError(f"{campaign_dir}: no finished runs to collect ({len(failed)} failed, {len(missing)} not "
-                         "finished, of " f"{len(manifest['runs'])}); run the campaign first")
-    paths = {run["id"]: campaign_dir / "runs" / run["id"] / "result.nc" for run in done}
+                         "finished, of " f"{len(manifest['runs'])}); run the campaign first"
+                         + ("" if in_progress else ", or collect the runs in progress (in_progress=True)"))
+    paths = {run["id"]: campaign_dir / "runs" / run["id"] / ("interim.nc" if run["id"] in going else "result.nc")
+             for run in done}
     if lazy is None:
         lazy = sum(os.path.getsize(p) for p in paths.values()) > LAZY_ABOVE_BYTES
     runs = {rid: _open(path, lazy) for rid, path in paths.items()}
@@ -247,8 +259,11 @@ def collect(campaign_dir, *, lazy: bool | None = None) -> xr.Dataset:
         if any(v is not None for v in values):
             variables[name] = _column(values, long_name, units)
     for name, (units, long_name) in STATUS_FIELDS.items():
-        values = [states[run["id"]].get(name) for run in done]
+        values = [_status_field(name, states[run["id"]], runs[run["id"]], run["id"] in going) for run in done]
         variables[name] = _column(values, long_name, units)
+    variables["in_progress"] = ("run", np.array([int(run["id"] in going) for run in done]),
+                                {"long_name": "1 for a run still in progress (its samples so far, from interim.nc)",
+                                 "units": "1"})
     variables["config_json"] = _column([runs[run["id"]].attrs.get("config_json") for run in done],
                                        "the run's SimulationConfig as JSON")
     collection = collection.assign(variables)
@@ -271,13 +286,25 @@ def collect(campaign_dir, *, lazy: bool | None = None) -> xr.Dataset:
         "runs_collected": len(done),
         "runs_failed": len(failed),
         "runs_missing": len(missing),
+        "runs_in_progress": len(going),
         "failed_runs": " ".join(failed),
         "missing_runs": " ".join(missing),
+        "in_progress_runs": " ".join(run["id"] for run in done if run["id"] in going),
         "run_errors_json": json.dumps({rid: states[rid].get("error") for rid in failed}, sort_keys=True),
     }
     if lateral_variable:
         collection.attrs["lateral_variable"] = lateral_variable
     return collection
+
+
+def _status_field(name: str, status: dict, run: xr.Dataset, going: bool):
+    """A status.json field of a run; for a run in progress its stepping time and last sample time
+    so far (its status.json may still hold those of an earlier, failed attempt)."""
+    if going and name == "wall_time":
+        return run.attrs.get("wall_time")
+    if going and name == "simulated_time":
+        return float(run["time"].values[-1])
+    return status.get(name)
 
 
 def _netcdf_attribute(value):

@@ -163,11 +163,23 @@ def _campaign_directory(args: argparse.Namespace) -> Path:
     return store.directory
 
 
+def _refresh_interim(directory: Path, in_progress: bool) -> None:
+    """With --in-progress, each checkpointed run's samples so far written as its interim.nc."""
+    if not in_progress:
+        return
+    from .interim import write_interim_results
+    from .store import Store
+
+    written = write_interim_results(Store(directory))
+    print(f"{directory.name}: {len(written)} runs in progress, collected to their last checkpoint")
+
+
 def _collect(args: argparse.Namespace) -> int:
     from analysis import collect, write_collection
 
     directory = _campaign_directory(args)
-    dataset = collect(directory)
+    _refresh_interim(directory, args.in_progress)
+    dataset = collect(directory, in_progress=args.in_progress)
     out = write_collection(dataset, args.output or directory / "collection.nc")
     print(f"{directory.name}: {dataset.sizes.get('run', 0)} runs collected into {out}")
     return 0
@@ -177,7 +189,9 @@ def _report(args: argparse.Namespace) -> int:
     from reports import build_report
 
     directory = _campaign_directory(args)
-    html = build_report(directory, args.output or directory / "report", references=args.reference)
+    _refresh_interim(directory, args.in_progress)
+    html = build_report(directory, args.output or directory / "report", references=args.reference,
+                        in_progress=args.in_progress)
     print(f"{directory.name}: report {html} (figures and metrics.json beside it)")
     return 0
 
@@ -202,6 +216,10 @@ def build_parser() -> argparse.ArgumentParser:
     def campaign_arguments(p: argparse.ArgumentParser, what: str) -> None:
         p.add_argument("campaign", help=what)
         p.add_argument("--scale", default=None, help="apply the file's [scale.NAME] overrides (e.g. ci, gpu, paper)")
+
+    def in_progress_argument(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--in-progress", action="store_true",
+                       help="also take the runs not yet done, with their samples up to their batch's last checkpoint")
 
     def root_argument(p: argparse.ArgumentParser) -> None:
         p.add_argument("--root", default=_root_default(),
@@ -247,12 +265,14 @@ def build_parser() -> argparse.ArgumentParser:
     collect.add_argument("campaign", help="campaign store directory, or the campaign file (TOML)")
     root_argument(collect)
     collect.add_argument("-o", "--output", default=None, help="netCDF4 file (default: CAMPAIGN_DIR/collection.nc)")
+    in_progress_argument(collect)
     collect.set_defaults(handler=_collect)
 
     report = commands.add_parser("report", help="HTML report, PNG figures and metrics.json of a campaign")
     report.add_argument("campaign", help="campaign store directory, or the campaign file (TOML)")
     root_argument(report)
     report.add_argument("-o", "--output", default=None, help="output directory (default: CAMPAIGN_DIR/report)")
+    in_progress_argument(report)
     report.add_argument("--reference", action="append", default=None,
                         help="a shipped reference name or a CSV in the schema of docs/reference-data.md (repeatable)")
     report.set_defaults(handler=_report)

@@ -8,7 +8,7 @@ from datetime import datetime, timezone
 
 import numpy as np
 
-from .store import STATES, Store
+from .store import STATES, Store, config_key
 
 
 def _number(value, fmt: str) -> str:
@@ -49,7 +49,7 @@ def checkpoint_lines(store: Store, runs: list[dict]) -> list[str]:
     from solver.simulation import checkpoint_progress
 
     lines = ["checkpoints (batches in progress, resumed by the next pinch run):"]
-    run_ids = _run_ids_by_config(store, runs)
+    run_ids = store.run_ids_by_config(runs)
     for path in paths:
         meta = read_meta(path)
         end = json.loads(meta["configs"][0])["time"]["end_time"]
@@ -60,7 +60,7 @@ def checkpoint_lines(store: Store, runs: list[dict]) -> list[str]:
         for progress in checkpoint_progress(path):
             line = progress_line(progress)
             if line:
-                lines.append(f"    {run_ids.get(_config_key(progress.config.to_json()), '(not in manifest)'):<10} {line}")
+                lines.append(f"    {run_ids.get(config_key(progress.config.to_json()), '(not in manifest)'):<10} {line}")
     return lines
 
 
@@ -94,17 +94,3 @@ def progress_line(progress) -> str:
         return f"t* {t_star:.3g}, {label} {moves}{flow}"
     return (f"t* {t_star:.3g}, {len(first)} bodies, median {label} {np.median(first):.3f} -> "
             f"{np.median(last):.3f}{flow}")
-
-
-def _config_key(text: str):
-    return json.dumps(json.loads(text), sort_keys=True)
-
-
-def _run_ids_by_config(store: Store, runs: list[dict]) -> dict[str, str]:
-    """Run id of each config (as a canonical JSON string) of ``runs`` in the store."""
-    found = {}
-    for entry in runs:
-        path = store.run_dir(entry["id"]) / "config.json"
-        if path.exists():
-            found[_config_key(path.read_text(encoding="utf-8"))] = entry["id"]
-    return found

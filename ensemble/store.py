@@ -1,7 +1,8 @@
 """The run store on disk (docs/data-format.md): one campaign directory, its manifest and its runs.
 
 ``<root>/<campaign>/campaign.toml, manifest.json, runs/<id>/config.json, status.json, result.nc``,
-and ``checkpoints/<batch>.npz`` for batches in progress (solver.checkpoint).
+and ``checkpoints/<batch>.npz`` for batches in progress (solver.checkpoint), whose runs' samples so
+far ``pinch collect --in-progress`` writes as ``runs/<id>/interim.nc``.
 Every file is written under a temporary name and renamed into place, so a file that exists is
 complete; result.nc exists only for a finished run. Runs are keyed by the hash of their config,
 so the directory keeps every run ever expanded into it and the manifest lists the runs of the
@@ -152,18 +153,27 @@ class Store:
     def has_result(self, run_id: str) -> bool:
         return self.result_path(run_id).exists()
 
+    def run_ids_by_config(self, runs: list[dict]) -> dict[str, str]:
+        """Run id of each config of ``runs`` (manifest entries) in the store, keyed by ``config_key``."""
+        found = {}
+        for entry in runs:
+            path = self.run_dir(entry["id"]) / "config.json"
+            if path.exists():
+                found[config_key(path.read_text(encoding="utf-8"))] = entry["id"]
+        return found
+
+    def interim_path(self, run_id: str) -> Path:
+        return self.run_dir(run_id) / "interim.nc"
+
     def write_result(self, run_id: str, dataset, attrs: dict[str, Any]) -> None:
-        """Writes the run's dataset as netCDF4 with ``attrs`` added, under a temporary name then renamed."""
-        ds = dataset.copy()
-        ds.attrs = netcdf_attrs({**dataset.attrs, **attrs})
-        for variable in ds.variables.values():
-            variable.attrs = netcdf_attrs(variable.attrs)
-        final = self.result_path(run_id)
-        tmp = final.with_name(f"{final.name}.tmp-{os.getpid()}")
-        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, final)
+        """Writes the run's dataset as netCDF4 with ``attrs`` added, under a temporary name then
+        renamed, and deletes its interim.nc (the samples of an unfinished attempt)."""
+        _write_netcdf(self.result_path(run_id), dataset, attrs)
+        self.interim_path(run_id).unlink(missing_ok=True)
+
+    def write_interim(self, run_id: str, dataset, attrs: dict[str, Any]) -> None:
+        """Writes the samples so far of a run in progress (solver.checkpoint_datasets) as interim.nc."""
+        _write_netcdf(self.interim_path(run_id), dataset, attrs)
 
     def result_attrs(self, run_id: str) -> dict[str, Any]:
         """The global attributes and last sample time of a stored result (for repairing its status)."""
@@ -179,3 +189,21 @@ class Store:
         for path in left:
             path.unlink(missing_ok=True)
         return len(left)
+
+
+def config_key(config_json: str) -> str:
+    """A config's JSON in one canonical form (sorted keys), to find a run by its config."""
+    return json.dumps(json.loads(config_json), sort_keys=True)
+
+
+def _write_netcdf(final: Path, dataset, attrs: dict[str, Any]) -> None:
+    """``dataset`` with ``attrs`` added as netCDF4 at ``final``, written under a temporary name and renamed."""
+    ds = dataset.copy()
+    ds.attrs = netcdf_attrs({**dataset.attrs, **attrs})
+    for variable in ds.variables.values():
+        variable.attrs = netcdf_attrs(variable.attrs)
+    tmp = final.with_name(f"{final.name}.tmp-{os.getpid()}")
+    ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
+    with open(tmp, "rb") as f:
+        os.fsync(f.fileno())
+    os.replace(tmp, final)

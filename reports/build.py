@@ -25,18 +25,19 @@ def default_references(domain_kind: str) -> list[str]:
     return names
 
 
-def build_report(campaign_dir, out_dir, *, references=None) -> Path:
+def build_report(campaign_dir, out_dir, *, references=None, in_progress: bool = False) -> Path:
     """Analyse a campaign and write ``out_dir``/report.html, ``out_dir``/figures/*.png and ``out_dir``/metrics.json.
 
     Settings come from the campaign's ``[analysis]`` table (manifest.json, docs/data-format.md), with
     defaults where absent. ``references`` (names of shipped data sets or paths to CSVs in the schema of
     docs/reference-data.md) are compared besides those the campaign names; with neither, the shipped
-    sets for the campaign's domain are used (none for a campaign without bodies). Returns the path
-    of report.html.
+    sets for the campaign's domain are used (none for a campaign without bodies). ``in_progress``:
+    the runs in progress enter with their samples so far (``analysis.collect``), named in a note.
+    Returns the path of report.html.
     """
     campaign_dir, out_dir = Path(campaign_dir), Path(out_dir)
     settings = settings_from_table(read_manifest(campaign_dir).get("analysis"))
-    collection = collect(campaign_dir)
+    collection = collect(campaign_dir, in_progress=in_progress)
     names = list(settings.reference) + [str(r) for r in references or []]
     if not names and has_bodies(collection):
         names = default_references(collection.attrs["domain_kind"])

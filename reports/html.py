@@ -285,6 +285,9 @@ def _provenance_section(metrics: dict) -> str:
     parts = ["<h2>Provenance</h2>", counts, _table(None, rows)]
     if p["failed_runs"]:
         parts.append("<h3>Failed runs</h3>" + _table(["run", "error"], [[k, v or "–"] for k, v in p["failed_runs"].items()]))
+    if p.get("in_progress_runs"):
+        parts.append(f'<p class="muted">In progress (samples to their last checkpoint): '
+                     f'{html.escape(", ".join(p["in_progress_runs"]))}</p>')
     if p["missing_runs"]:
         parts.append(f'<p class="muted">Not finished: {html.escape(", ".join(p["missing_runs"]))}</p>')
     return "".join(parts)

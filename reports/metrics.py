@@ -243,12 +243,29 @@ def _compare(results: Results) -> dict:
             "trajectory": trajectory_rows, "shown_in_figures": shown, "unmatched": unmatched}
 
 
+def progress_notes(collection: xr.Dataset) -> list[str]:
+    """A note naming the runs still in progress and how far each had come (t*, of its end), since
+    every number of the report then describes their trajectories so far; none when all are done."""
+    if "in_progress" not in collection or not int(collection["in_progress"].sum()):
+        return []
+    going = collection.isel(run=np.flatnonzero(collection["in_progress"].values))
+    ends = np.array([json.loads(str(c))["time"]["end_time"] for c in going["config_json"].values])
+    reached, label = going["simulated_time"].values, "t [s]"
+    if dimensionless.domain_kind(going) != "box":
+        per_second = (dimensionless.physical(going, "mean_velocity") / dimensionless.reynolds_length(going)).values
+        reached, ends, label = reached * per_second, ends * per_second, "t*"
+    runs = ", ".join(f"{rid} to {label} = {t:.3g} of {end:.3g}"
+                     for rid, t, end in zip(going["run_id"].values, reached, ends))
+    return [f"runs still in progress, collected to their last checkpoint: {runs}; their positions, stable "
+            "positions and distributions are those of the trajectories so far"]
+
+
 def analyse(collection: xr.Dataset, settings: AnalysisSettings, references: list[Reference]) -> Results:
     """Run every analysis the settings and the data call for."""
     parameter, notes = choose_parameter(collection, settings)
     figures, figure_notes = choose_figures(collection, settings, parameter)
     results = Results(collection=collection, settings=settings, references=references, parameter=parameter,
-                      figures=figures, notes=notes + figure_notes)
+                      figures=figures, notes=progress_notes(collection) + notes + figure_notes)
     seed = campaign_seed(collection)
     options = dict(confidence=settings.confidence, method=settings.bootstrap_method, resamples=settings.resamples,
                    seed=seed)

@@ -57,6 +57,8 @@ def provenance(campaign_dir, collection: xr.Dataset) -> dict:
         "runs_missing": int(collection.attrs["runs_missing"]),
         "failed_runs": json.loads(collection.attrs["run_errors_json"]),
         "missing_runs": collection.attrs["missing_runs"].split(),
+        "runs_in_progress": int(collection.attrs.get("runs_in_progress", 0)),
+        "in_progress_runs": collection.attrs.get("in_progress_runs", "").split(),
         "devices": dict(Counter(str(states[rid].get("device_name", "unknown")) for rid in done)),
         "hosts": dict(Counter(str(states[rid].get("host", "unknown")) for rid in done)),
         "gpu_hours": hours["gpu"],

@@ -461,6 +461,34 @@ def checkpoint_progress(path: str | os.PathLike) -> list[ReplicaProgress]:
     return progress
 
 
+def checkpoint_datasets(path: str | os.PathLike) -> list:
+    """Each run of the checkpointed batch at ``path`` as the dataset ``run()`` returns, holding its
+    samples so far (or the SimulationDiverged that stopped it): a batch can be looked at, collected
+    and reported while it runs. Attributes as a finished run's where the checkpoint knows them,
+    plus ``in_progress`` = 1, ``checkpoint_time`` [s] (how far the batch had come) and ``end_time``
+    [s]; the device attributes only a running simulation knows are left out."""
+    meta, arrays = ckpt.read(path, only="samples")
+    _, kinds = ckpt.read(path, only="markers.kind")
+    _, replicas = ckpt.read(path, only="markers.replica")
+    fluid = kinds["markers.kind"] == FLUID
+    replica = replicas["markers.replica"]
+    datasets = []
+    for r, (text, failure) in enumerate(zip(meta["configs"], meta["failures"])):
+        if failure is not None:
+            datasets.append(SimulationDiverged(*failure))
+            continue
+        config = SimulationConfig.from_json(text)
+        recorder = Recorder(config)
+        recorder.restore(ckpt.unprefixed(_samples_prefix(r), arrays))
+        attrs = domain_attributes(config)
+        attrs.update(config_json=config.to_json(), fluid_markers=int(np.sum(fluid & (replica == r))),
+                     boundary_markers=int(np.sum(~fluid & (replica == r))), steps=meta["step"], wall_time=meta["wall_time"],
+                     restarts=meta["restarts"], batch_size=len(meta["configs"]), in_progress=1,
+                     checkpoint_time=meta["time"], end_time=config.time.end_time)
+        datasets.append(recorder.dataset(attrs))
+    return datasets
+
+
 class Simulation(BatchedSimulation):
     """A run of ``config`` on ``device`` ("cpu", "cuda:N", or None for the first GPU if any).
 
