@@ -41,9 +41,10 @@ def read_meta(path: str | Path) -> dict:
         return json.loads(str(data["meta"]))
 
 
-def read(path: str | Path, only: str = "") -> tuple[dict, dict[str, np.ndarray]]:
+def read(path: str | Path, only: str | tuple[str, ...] = "") -> tuple[dict, dict[str, np.ndarray]]:
     """The metadata and arrays of the checkpoint at ``path`` (only those whose names start with
-    ``only``: the others are not read); CheckpointMismatch if it is of another format."""
+    ``only``, or with one of its prefixes: the others are not read); CheckpointMismatch if it is of
+    another format."""
     with np.load(path, allow_pickle=False) as data:
         meta = json.loads(str(data["meta"]))
         arrays = {name: data[name] for name in data.files if name != "meta" and name.startswith(only)}

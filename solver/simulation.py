@@ -467,11 +467,8 @@ def checkpoint_datasets(path: str | os.PathLike) -> list:
     and reported while it runs. Attributes as a finished run's where the checkpoint knows them,
     plus ``in_progress`` = 1, ``checkpoint_time`` [s] (how far the batch had come) and ``end_time``
     [s]; the device attributes only a running simulation knows are left out."""
-    meta, arrays = ckpt.read(path, only="samples")
-    _, kinds = ckpt.read(path, only="markers.kind")
-    _, replicas = ckpt.read(path, only="markers.replica")
-    fluid = kinds["markers.kind"] == FLUID
-    replica = replicas["markers.replica"]
+    meta, arrays = ckpt.read(path, only=("samples", "markers.kind", "markers.replica"))
+    fluid, replica = arrays["markers.kind"] == FLUID, arrays["markers.replica"]
     datasets = []
     for r, (text, failure) in enumerate(zip(meta["configs"], meta["failures"])):
         if failure is not None:
