@@ -48,7 +48,8 @@ def checkpoint_lines(store: Store, runs: list[dict]) -> list[str]:
     from solver.checkpoint import read_meta
     from solver.simulation import checkpoint_progress
 
-    lines = ["checkpoints (batches in progress, resumed by the next pinch run):"]
+    lines = ["checkpoints (batches in progress, resumed by the next pinch run; their trajectories so far: "
+             "pinch report --in-progress):"]
     run_ids = store.run_ids_by_config(runs)
     for path in paths:
         meta = read_meta(path)
