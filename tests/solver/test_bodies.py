@@ -28,13 +28,17 @@ def scheme(config: SimulationConfig, integrator: str) -> SimulationConfig:
     return config.replace(time=dataclasses.replace(config.time, integrator=integrator))
 
 
-def test_torque_free_body_conserves_energy_and_angular_momentum(device):
-    """Eqs. 14-17 with no load, principal moments (1, 2, 3) x J0 and a generic spin: the midpoint
-    rule keeps the kinetic energy and the world angular momentum to 1e-4 over ~16 turns."""
+@INTEGRATORS
+def test_torque_free_body_conserves_energy_and_angular_momentum(device, integrator):
+    """Eqs. 14-17 with no load under each scheme's body kernels (the midpoint rule's two stages, the
+    Adams-Bashforth step of one evaluation), principal moments (1, 2, 3) x J0 and a generic spin:
+    kinetic energy and world angular momentum kept to 1e-4 over 5000 steps, q a unit quaternion."""
+    from solver.integrator import adams_bashforth_weights
+
     body = BodyConfig(shape="ellipsoid", radii=(2 * DX, 3 * DX, 4 * DX), position=(6 * DX,) * 3,
                       velocity=(0.0, 0.0, 0.0), angular_velocity=(30.0, 2.0, 40.0))
-    sim = Simulation(box([body]), device=device)
-    b = sim.bodies
+    sim = Simulation(scheme(box([body]), integrator), device=device)
+    b, steps = sim.bodies, sim.integrator
     inertia = np.array([1.0, 2.0, 3.0]) * b.inertia.numpy()[0].min()
     b.inertia.assign(inertia[None, :].astype(np.float32))
     b.omega.assign(np.array([[30.0, 2.0, 40.0]], dtype=np.float32))
@@ -46,11 +50,15 @@ def test_torque_free_body_conserves_energy_and_angular_momentum(device):
     e0, l0 = invariants()
     q_start = b.orientation.numpy()[0].copy()
     dt = 2e-4
-    sim.integrator.set_time_step(dt)
-    for _ in range(5000):  # t = 1 s, |w| = 50 rad/s: about 8 turns of the spin
-        b.save_start()
-        b.advance(sim.integrator.time_step, 0.5, sim.active)
-        b.advance(sim.integrator.time_step, 1.0, sim.active)
+    steps.set_time_step(dt)
+    for k in range(5000):  # t = 1 s, |w| = 50 rad/s: about 8 turns of the spin
+        if integrator == "midpoint":
+            b.save_start()
+            b.advance(steps.time_step, 0.5, sim.active)
+            b.advance(steps.time_step, 1.0, sim.active)
+        else:
+            steps.weights.assign(np.array(adams_bashforth_weights(dt, [dt] * min(k, 2)), dtype=np.float32))
+            b.advance_multistep(steps.time_step, steps.weights, steps.body_history, sim.active)
     e1, l1 = invariants()
     assert e1 == pytest.approx(e0, rel=1e-4)
     np.testing.assert_allclose(l1, l0, rtol=0, atol=1e-4 * np.linalg.norm(l0))

@@ -100,38 +100,3 @@ def test_adams_bashforth_viscous_limit_is_three_elevenths_of_the_midpoint_rules(
     midpoint, multistep = (step_limits(c, 1e-3, 1.0) for c in (config, adams_bashforth(config)))
     assert multistep.viscous == pytest.approx(3 / 11 * midpoint.viscous, rel=1e-12)
     assert multistep.acoustic == midpoint.acoustic
-
-
-def test_adams_bashforth_keeps_a_torque_free_body_s_energy_and_angular_momentum(device):
-    """The bodies' multistep kernel on Eqs. 14-17 with no load (the midpoint rule's test in
-    test_bodies): principal moments (1, 2, 3) x J0, a generic spin, 5000 steps of one evaluation
-    each; kinetic energy and world angular momentum kept to 1e-4, q a unit quaternion."""
-    from solver import shapes
-    from solver.integrator import adams_bashforth_weights as weights_of
-    body = BodyConfig(shape="ellipsoid", radii=(2 * DX, 3 * DX, 4 * DX), position=(6 * DX,) * 3,
-                      angular_velocity=(30.0, 2.0, 40.0))
-    config = SimulationConfig(domain=BoxDomain(size=(12 * DX,) * 3), spacing=DX, fluid=FluidConfig(reference_velocity=1e-3),
-                              time=TimeConfig(end_time=0.05, sample_interval=0.05, integrator="adams_bashforth3"),
-                              bodies=(body,))
-    sim = Simulation(config, device=device)
-    b, integrator = sim.bodies, sim.integrator
-    inertia = np.array([1.0, 2.0, 3.0]) * b.inertia.numpy()[0].min()
-    b.inertia.assign(inertia[None, :].astype(np.float32))
-    b.omega.assign(np.array([[30.0, 2.0, 40.0]], dtype=np.float32))
-
-    def invariants():
-        q, w = b.orientation.numpy()[0].astype(float), b.omega.numpy()[0].astype(float)
-        return 0.5 * w @ (inertia * w), shapes.rotation_matrix(q) @ (inertia * w)
-
-    e0, l0 = invariants()
-    q_start = b.orientation.numpy()[0].copy()
-    dt = 2e-4
-    integrator.set_time_step(dt)
-    for k in range(5000):  # t = 1 s, |w| = 50 rad/s: about 8 turns of the spin
-        integrator.weights.assign(np.array(weights_of(dt, [dt] * min(k, 2)), dtype=np.float32))
-        b.advance_multistep(integrator.time_step, integrator.weights, integrator.body_history, sim.active)
-    e1, l1 = invariants()
-    assert e1 == pytest.approx(e0, rel=1e-4)
-    np.testing.assert_allclose(l1, l0, rtol=0, atol=1e-4 * np.linalg.norm(l0))
-    assert np.linalg.norm(b.orientation.numpy()[0]) == pytest.approx(1.0, abs=1e-6)
-    assert np.abs(b.orientation.numpy()[0] - q_start).max() > 0.1, "the body must have turned"
