@@ -9,7 +9,7 @@ import numpy as np
 from ensemble.expand import expand
 from ensemble.manager import manifest
 from ensemble.schema import load_campaign
-from ensemble.status import progress_line, status_table
+from ensemble.status import duration, progress_line, status_table, stepping_left
 from ensemble.store import Store
 from solver import BatchedSimulation, SimulationDiverged, checkpoint_progress
 from solver.dimensionless import convective_time
@@ -31,7 +31,7 @@ def test_a_checkpointed_batch_shows_each_runs_t_star_and_lateral_positions_so_fa
     simulation = BatchedSimulation([config], device="cpu")
     (dataset,) = simulation.run()
     checkpoint = store.checkpoint_path([r.id for r in runs])
-    simulation.save_checkpoint(checkpoint)
+    simulation.save_checkpoint(checkpoint, wall_time=12.0)
 
     (progress,) = checkpoint_progress(checkpoint)
     np.testing.assert_array_equal(progress.times, dataset.time.values)
@@ -43,6 +43,7 @@ def test_a_checkpointed_batch_shows_each_runs_t_star_and_lateral_positions_so_fa
     np.testing.assert_allclose(progress.flow_rate, dataset.bulk_velocity.values / dataset.attrs["mean_velocity"])
     table = status_table(store, store.manifest()["runs"])
     assert f"    {runs[0].id:<10} t* {t_star:.3g}, y/w {first:.3f} -> {last:.3f}, flow {flow:.3f} V" in table.splitlines()
+    assert ", 12 s of stepping (about 0 s more at that rate); written" in table, "the batch ran to its end"
 
 
 def test_a_failed_run_shows_its_cause_and_a_run_of_many_bodies_their_median():
@@ -58,3 +59,12 @@ def test_a_failed_run_shows_its_cause_and_a_run_of_many_bodies_their_median():
     assert progress_line(ReplicaProgress(config, None, times, lateral[:, :1], flow)) == "t* 2, y/w 0.100 -> 0.200, flow 0.938 V"
     old_checkpoint = ReplicaProgress(config, None, times, lateral[:, :1], np.array([np.nan, np.nan]))
     assert progress_line(old_checkpoint) == "t* 2, y/w 0.100 -> 0.200"
+
+
+def test_the_time_left_is_the_rate_so_far_applied_to_the_simulated_time_still_to_go():
+    """A quarter of the way after 100 s of stepping: 300 s more; none before the first step, none
+    after the end; shown in seconds, minutes or hours as they read best."""
+    assert stepping_left(0.25, 1.0, 100.0) == 300.0
+    assert stepping_left(1.0, 1.0, 100.0) == 0.0
+    assert stepping_left(0.0, 1.0, 0.0) is None
+    assert [duration(s) for s in (45.0, 300.0, 9000.0)] == ["45 s", "5 min", "2.5 h"]
