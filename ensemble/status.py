@@ -8,6 +8,7 @@ from datetime import datetime, timezone
 
 import numpy as np
 
+from .progress import clock
 from .store import STATES, Store, config_key
 
 
@@ -57,7 +58,7 @@ def checkpoint_lines(store: Store, runs: list[dict]) -> list[str]:
         written = datetime.fromtimestamp(path.stat().st_mtime, timezone.utc).isoformat(timespec="seconds")
         failed = sum(f is not None for f in meta["failures"])
         left = stepping_left(meta["time"], end, meta["wall_time"])
-        more = "" if left is None else f" (about {duration(left)} more at that rate)"
+        more = "" if left is None else f" (about {clock(left)} more at that rate)"
         lines.append(f"  {path.name}: {len(meta['configs'])} runs ({failed} failed) at t = {meta['time']:.4g} of "
                      f"{end:.4g} s, step {meta['step']}, {meta['wall_time']:.0f} s of stepping{more}; written {written}")
         for progress in checkpoint_progress(path):
@@ -75,15 +76,6 @@ def stepping_left(time: float, end_time: float, wall_time: float) -> float | Non
     if time <= 0.0 or wall_time <= 0.0:
         return None
     return wall_time * max(end_time - time, 0.0) / time
-
-
-def duration(seconds: float) -> str:
-    """A wall time for people: seconds below 2 minutes, minutes below 2 hours, hours above."""
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    if seconds < 7200:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.1f} h"
 
 
 #: Bodies of a run listed one by one in a progress line; more are summarised by their median.

@@ -9,7 +9,7 @@ import numpy as np
 from ensemble.expand import expand
 from ensemble.manager import manifest
 from ensemble.schema import load_campaign
-from ensemble.status import duration, progress_line, status_table, stepping_left
+from ensemble.status import progress_line, status_table, stepping_left
 from ensemble.store import Store
 from solver import BatchedSimulation, SimulationDiverged, checkpoint_progress
 from solver.dimensionless import convective_time
@@ -43,7 +43,7 @@ def test_a_checkpointed_batch_shows_each_runs_t_star_and_lateral_positions_so_fa
     np.testing.assert_allclose(progress.flow_rate, dataset.bulk_velocity.values / dataset.attrs["mean_velocity"])
     table = status_table(store, store.manifest()["runs"])
     assert f"    {runs[0].id:<10} t* {t_star:.3g}, y/w {first:.3f} -> {last:.3f}, flow {flow:.3f} V" in table.splitlines()
-    assert ", 12 s of stepping (about 0 s more at that rate); written" in table, "the batch ran to its end"
+    assert ", 12 s of stepping (about 0:00:00 more at that rate); written" in table, "the batch ran to its end"
 
 
 def test_a_failed_run_shows_its_cause_and_a_run_of_many_bodies_their_median():
@@ -63,8 +63,7 @@ def test_a_failed_run_shows_its_cause_and_a_run_of_many_bodies_their_median():
 
 def test_the_time_left_is_the_rate_so_far_applied_to_the_simulated_time_still_to_go():
     """A quarter of the way after 100 s of stepping: 300 s more; none before the first step, none
-    after the end; shown in seconds, minutes or hours as they read best."""
+    after the end."""
     assert stepping_left(0.25, 1.0, 100.0) == 300.0
     assert stepping_left(1.0, 1.0, 100.0) == 0.0
     assert stepping_left(0.0, 1.0, 0.0) is None
-    assert [duration(s) for s in (45.0, 300.0, 9000.0)] == ["45 s", "5 min", "2.5 h"]
