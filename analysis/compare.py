@@ -8,6 +8,10 @@ the unmatched rows are reported with the reason.
 
 - Equilibrium: the nearest simulated annulus against the reference value: difference (simulated
   minus reference) with the band shifted likewise, and whether the reference lies in the band.
+  The difference is also given relative to the reference value and over the half width (the
+  pipe's radius, half the channel's width): the paper's Table 2 states its "maximum 1% relative
+  drift with respect to the channel half width" (section 3.2), the measure by which its own
+  0.2785 is within 1% of Inamuro's 0.2745 (0.8%; relative to the value it is 1.5%).
 - Trajectory: a body released within ``RELEASE_TOLERANCE`` of a reference trajectory's first
   point (in a channel also of its mirror image 1 - y/w, compared mirrored) against that
   trajectory at the reference's points that the run reached, interpolated linearly along the
@@ -40,6 +44,8 @@ MATCH_TOLERANCE = 0.1
 #: for the two to be compared.
 RELEASE_TOLERANCE = 0.01
 LATERAL_COLUMN = {"pipe": "r_over_R", "channel": "y_over_w", "duct": "y_over_w"}
+#: The half width in units of each lateral column's scale: r/R is over the radius, y/w over the whole width.
+HALF_WIDTH = {"pipe": 1.0, "channel": 0.5, "duct": 0.5}
 
 
 def run_conditions(ds: xr.Dataset) -> dict[str, float]:
@@ -106,6 +112,8 @@ class EquilibriumComparison(_Comparison):
     difference: float
     difference_low: float
     difference_high: float
+    relative_difference: float
+    difference_over_half_width: float
     inside: bool
     settled: bool = True
     not_settled_because: str = ""
@@ -251,6 +259,8 @@ def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditio
             reference_value=value, annulus=nearest, simulated=annulus.position, low=annulus.position_low,
             high=annulus.position_high, difference=annulus.position - value,
             difference_low=annulus.position_low - value, difference_high=annulus.position_high - value,
+            relative_difference=(annulus.position - value) / value,
+            difference_over_half_width=(annulus.position - value) / HALF_WIDTH[domain_kind],
             inside=bool(annulus.position_low <= value <= annulus.position_high), settled=settled,
             not_settled_because=why))
     return compared, unmatched

@@ -45,7 +45,27 @@ def test_channel_compares_each_table2_row_with_the_nearest_position():
     compared, unmatched = compare_equilibrium(result, load_reference("paper_table2_cylinder_equilibrium"),
                                               {"reynolds_number": 102.0, "size_ratio": 0.125}, "channel")
     assert [c.annulus for c in compared] == [0, 0, 0, 1] and not unmatched
+    inamuro = compared[0]
+    assert inamuro.relative_difference == pytest.approx(inamuro.difference / 0.2745)
+    assert inamuro.difference_over_half_width == pytest.approx(2 * inamuro.difference)
     assert compare_equilibrium(result, load_reference("segre_silberberg_equilibrium"), {}, "channel")[0] == []
+
+
+def test_table2_measures_the_difference_over_the_half_width():
+    """The paper's own 0.2785 is 1.5% from Inamuro's 0.2745 by value but 0.8% of the channel's half
+    width, the measure by which section 3.2 calls it within 1%; in a pipe r/R is already over the half width."""
+    rng = np.random.default_rng(3)
+    paper = equilibrium_from_positions(planted(rng, 30, [(0.2785, 1.0)], spread=0.001), lateral_label="y/w",
+                                       resamples=200)
+    inamuro = compare_equilibrium(paper, load_reference("paper_table2_cylinder_equilibrium"),
+                                  {"reynolds_number": 102.0, "size_ratio": 0.125}, "channel")[0][0]
+    assert inamuro.label.startswith("Inamuro")
+    assert inamuro.relative_difference == pytest.approx(0.0146, abs=0.001)
+    assert inamuro.difference_over_half_width == pytest.approx(0.0080, abs=0.0007)
+    pipe = compare_equilibrium(settled(0.62, rng), load_reference("segre_silberberg_equilibrium"),
+                               {"reynolds_number": 60.0, "size_ratio": 0.1}, "pipe")[0][0]
+    assert pipe.difference_over_half_width == pytest.approx(pipe.difference)
+    assert pipe.relative_difference == pytest.approx(pipe.difference / 0.6)
 
 
 def test_lift_profile_compares_through_its_zero_crossing():
