@@ -178,7 +178,7 @@ def _line(r: dict) -> str:
     mem = f"{r['gpu_bytes_per_marker']:.0f}" if r["gpu_bytes_per_marker"] is not None else "-"
     text = (f"{r['case']:<18} {r['markers']:>9} markers {r['replicas']:>3} repl  {r['ms_per_step']:8.2f} ms/step  "
             f"{r['marker_evaluations_per_s']:.3e} marker-evals/s  {mem:>4} B/marker  {r['device_name']}  "
-            f"reach {r.get('reach', '?')}{'  captured' if r.get('captured_steps') else ''}")
+            f"reach {r.get('reach', '?')}  {r.get('integrator', 'midpoint')}{'  captured' if r.get('captured_steps') else ''}")
     if "simulated_seconds_per_gpu_hour" in r:
         text += (f"\n{'':<18} {r['simulated_seconds_per_gpu_hour']:.3g} simulated s per GPU-hour; "
                  f"{PAPER_RUNS} runs of {PAPER_END_TIME:g} s: {r['paper_ensemble_gpu_hours']:.0f} GPU-hours")
@@ -195,7 +195,8 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=None, help="JSON file for the results")
     parser.add_argument("--reach", type=int, default=None, help="neighbour cells per search radius (default: the solver's)")
     parser.add_argument("--capture", action="store_true", help="replay steps from captured CUDA graphs")
-    parser.add_argument("--integrator", default="midpoint", help="time integration scheme (solver.integrator)")
+    parser.add_argument("--integrator", default="midpoint",
+                        help="time integration scheme(s), comma-separated: every case runs with each (solver.integrator)")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
@@ -205,20 +206,21 @@ def main(argv=None) -> int:
         return 0
 
     results = []
-    for case in args.cases.split(","):
-        replicas = len(configs_of(case))
-        size = float(case.partition(":")[2].split("x")[-1]) if ":" in case else 9e5
-        steps = args.steps or max(10, min(500, round(2e8 / (size * replicas))))
-        cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{case}@{steps}"]
-        cmd += ["--reach", str(args.reach)] if args.reach else []
-        cmd += ["--capture"] if args.capture else []
-        cmd += ["--integrator", args.integrator]
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        if done.returncode != 0:
-            print(done.stderr[-3000:], file=sys.stderr)
-            return done.returncode
-        results.append(json.loads(done.stdout.strip().splitlines()[-1]))
-        print(_line(results[-1]), flush=True)
+    for integrator in args.integrator.split(","):
+        for case in args.cases.split(","):
+            replicas = len(configs_of(case))
+            size = float(case.partition(":")[2].split("x")[-1]) if ":" in case else 9e5
+            steps = args.steps or max(10, min(500, round(2e8 / (size * replicas))))
+            cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{case}@{steps}"]
+            cmd += ["--reach", str(args.reach)] if args.reach else []
+            cmd += ["--capture"] if args.capture else []
+            cmd += ["--integrator", integrator]
+            done = subprocess.run(cmd, capture_output=True, text=True)
+            if done.returncode != 0:
+                print(done.stderr[-3000:], file=sys.stderr)
+                return done.returncode
+            results.append(json.loads(done.stdout.strip().splitlines()[-1]))
+            print(_line(results[-1]), flush=True)
     if args.out:
         with open(args.out, "w") as f:
             measured = datetime.now(timezone.utc).isoformat(timespec="seconds")

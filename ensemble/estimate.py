@@ -8,6 +8,12 @@ benchmarks/throughput.py (interpolated in log-log by marker count) or the one at
 finished runs ran (``store_rate``), or an assumed default. Runs
 are packed into batches as ``pinch run`` packs them (ensemble.batching), and a run's rate is the
 rate at its batch's total markers: a batch advances all its runs at once.
+
+A measured rate belongs to the integration scheme it was measured with: a step bins, sorts and
+integrates once whatever its evaluations, so a scheme of one evaluation a step makes fewer
+evaluations a second than the midpoint rule's two (on one CPU core an Adams-Bashforth step took
+0.60 of a midpoint step, not 0.50: README, "The time step"). A run whose scheme the rate has no
+measurement of is costed at another scheme's rate, and the table says so and which way it errs.
 """
 
 from __future__ import annotations
@@ -29,10 +35,28 @@ BENCHMARK_DIR = Path("reports") / "benchmarks"
 
 @dataclass(frozen=True)
 class Rate:
-    """Marker-evaluations per second as a function of the marker count, and where it comes from."""
+    """Marker-evaluations per second as a function of the marker count for each integration scheme
+    it was measured with (the key None: any scheme, a rate given by hand), and where it comes from."""
 
     source: str
-    at: Callable[[int], float]
+    curves: dict[str | None, Callable[[int], float]]
+
+    def measured_with(self, integrator: str) -> bool:
+        """Whether the rate holds a measurement for ``integrator`` (or is one for every scheme)."""
+        return None in self.curves or integrator in self.curves
+
+    def stand_in(self, integrator: str) -> str | None:
+        """The scheme whose rate a run of ``integrator`` is costed at: itself, or (not measured) the
+        midpoint rule's, else the first measured; None for a rate of any scheme."""
+        if None in self.curves:
+            return None
+        if integrator in self.curves:
+            return integrator
+        return "midpoint" if "midpoint" in self.curves else next(iter(self.curves))
+
+    def at(self, markers: int, integrator: str = "midpoint") -> float:
+        """Marker-evaluations per second of a run (or batch) of ``markers`` stepped by ``integrator``."""
+        return self.curves[self.stand_in(integrator)](markers)
 
 
 @dataclass(frozen=True)
@@ -64,21 +88,31 @@ def measured_rate(path: Path) -> Rate:
 
     data = json.loads(Path(path).read_text(encoding="utf-8"))
     rows = [r for r in data.get("results", []) if r.get("reach", DEFAULT_REACH) == DEFAULT_REACH]
-    rows = sorted((float(r["markers"]), float(r["marker_evaluations_per_s"]), r.get("device_name", "?")) for r in rows)
-    if not rows:
+    if not rows or not all("markers" in r and "marker_evaluations_per_s" in r for r in rows):
         raise ValueError(f"{path}: no results with markers and marker_evaluations_per_s")
-    devices = ", ".join(sorted({r[2] for r in rows}))
-    return _interpolated([r[:2] for r in rows], f"measured: {path}", f"{devices}; {len(rows)} sizes")
+    devices = ", ".join(sorted({r.get("device_name", "?") for r in rows}))
+    points: dict[str, list[tuple[float, float]]] = {}
+    for r in rows:  # benchmarks from before the Adams-Bashforth scheme name none: they ran the midpoint rule
+        point = (float(r["markers"]), float(r["marker_evaluations_per_s"]))
+        points.setdefault(r.get("integrator", "midpoint"), []).append(point)
+    return _interpolated(points, f"measured: {path}", devices, ("size", "sizes"))
 
 
-def _interpolated(points: list[tuple[float, float]], origin: str, detail: str) -> Rate:
-    """A rate through (markers, marker-evaluations per second) ``points``, log-log interpolated and held
-    constant outside; its source reads "ORIGIN (DETAIL, the span of markers; how it is interpolated)"."""
-    points = sorted(points)
-    log_n, log_rate = np.log([p[0] for p in points]), np.log([p[1] for p in points])
-    span = f"{int(points[0][0])}" if len(points) == 1 else f"{int(points[0][0])}..{int(points[-1][0])}"
-    return Rate(source=f"{origin} ({detail}, {span} markers; log-log interpolation, held constant outside)",
-                at=lambda n: float(np.exp(np.interp(math.log(max(n, 1)), log_n, log_rate))))
+def _interpolated(points: dict[str, list[tuple[float, float]]], origin: str, detail: str,
+                  what: tuple[str, str]) -> Rate:
+    """A rate per scheme through its (markers, marker-evaluations per second) ``points``, log-log
+    interpolated and held constant outside; its source reads "ORIGIN (DETAIL; [SCHEME: ]N WHAT (one, several),
+    the span of markers[; ...]; how it is interpolated)", schemes named when there are several."""
+    curves, parts = {}, []
+    for scheme, measured in points.items():
+        measured = sorted(measured)
+        log_n, log_rate = np.log([p[0] for p in measured]), np.log([p[1] for p in measured])
+        curves[scheme] = lambda n, x=log_n, y=log_rate: float(np.exp(np.interp(math.log(max(n, 1)), x, y)))
+        span = f"{int(measured[0][0])}" if len(measured) == 1 else f"{int(measured[0][0])}..{int(measured[-1][0])}"
+        counted = f"{len(measured)} {what[len(measured) != 1]}, {span} markers"
+        parts.append(f"{scheme}: {counted}" if len(points) > 1 else counted)
+    return Rate(source=f"{origin} ({detail}; {'; '.join(parts)}; log-log interpolation, held constant outside)",
+                curves=curves)
 
 
 def store_rate(directory: Path) -> Rate:
@@ -106,21 +140,22 @@ def store_rate(directory: Path) -> Rate:
             text = attrs.get("config_json")
             scheme = SimulationConfig.from_json(text).time.integrator if text else TimeConfig.integrator
             evaluations = EVALUATIONS_PER_STEP[scheme]
-            batch = (status.device_name or status.device or "?", markers,
+            batch = (status.device_name or status.device or "?", scheme, markers,
                      markers * evaluations * status.steps / status.wall_time)
             batches[batch] += 1
     if not batches:
         raise ValueError(f"{directory}: no finished runs with a measured rate")
     runs_on = Counter()
-    for (device, _, _), runs in batches.items():
+    for (device, *_), runs in batches.items():
         runs_on[device] += runs
     device, runs = runs_on.most_common(1)[0]
-    points = [(markers, rate) for (d, markers, rate) in batches if d == device]
+    points: dict[str, list[tuple[float, float]]] = {}
+    for d, scheme, markers, rate in batches:
+        if d == device:
+            points.setdefault(scheme, []).append((markers, rate))
     ignored = sum(runs_on.values()) - runs
-    detail = f"{device}; {runs} runs in {len(points)} batch{'es' if len(points) != 1 else ''}"
-    if ignored:
-        detail += f", {ignored} runs on other devices ignored"
-    return _interpolated(points, f"measured in campaign runs: {directory}", detail)
+    detail = f"{device}; {runs} runs" + (f", {ignored} runs on other devices ignored" if ignored else "")
+    return _interpolated(points, f"measured in campaign runs: {directory}", detail, ("batch", "batches"))
 
 
 def _measured_then_mtime(path: Path) -> tuple[str, float]:
@@ -138,7 +173,7 @@ def find_rate(rate: float | None = None, benchmark: Path | None = None, director
     without one counting as older, then by modification time: a fresh clone gives every file the
     same time), else DEFAULT_RATE."""
     if rate is not None:
-        return Rate(source="given with --rate", at=lambda n: rate)
+        return Rate(source="given with --rate", curves={None: lambda n: rate})
     if store is not None:
         return store_rate(store)
     if benchmark is not None:
@@ -150,7 +185,7 @@ def find_rate(rate: float | None = None, benchmark: Path | None = None, director
         except (ValueError, KeyError, TypeError):
             continue
     return Rate(source=f"ASSUMED {DEFAULT_RATE:.3g} marker-evaluations/s (an H100; no benchmark JSON under "
-                       f"{directory}/; measure one with benchmarks/throughput.py)", at=lambda n: DEFAULT_RATE)
+                       f"{directory}/; measure one with benchmarks/throughput.py)", curves={None: lambda n: DEFAULT_RATE})
 
 
 class MarkerCounts:
@@ -191,7 +226,8 @@ def estimate(runs, rate: Rate, batch_markers: int = 0) -> list[Cost]:
         n = steps(run.config)
         evaluations = float(markers) * EVALUATIONS_PER_STEP[run.config.time.integrator] * n
         index, total = batch_of[run.id]
-        costs.append(Cost(run.id, markers, n, evaluations, evaluations / rate.at(total) / 3600.0, index, total))
+        hours = evaluations / rate.at(total, run.config.time.integrator) / 3600.0
+        costs.append(Cost(run.id, markers, n, evaluations, hours, index, total))
     return costs
 
 
@@ -214,4 +250,23 @@ def table(runs, costs: list[Cost], rate: Rate, batch_markers: int = 0) -> str:
         runs_each = f"{min(sizes)}" if min(sizes) == max(sizes) else f"{min(sizes)} to {max(sizes)}"
         lines.append(f"batches: up to {batch_markers} markers (--batch-markers {batch_markers}): {len(sizes)} "
                      f"of {runs_each} runs; the rate at each batch's total markers")
+    lines += unmeasured_schemes(runs, rate)
     return "\n".join(lines)
+
+
+def unmeasured_schemes(runs, rate: Rate) -> list[str]:
+    """A line for each integration scheme of ``runs`` that ``rate`` has no measurement of: which
+    scheme's rate stands in, and whether the hours shown are then a lower or an upper bound."""
+    from solver.integrator import EVALUATIONS_PER_STEP
+
+    lines = []
+    for scheme, count in Counter(run.config.time.integrator for run in runs).items():
+        if rate.measured_with(scheme):
+            continue
+        other = rate.stand_in(scheme)
+        fewer = EVALUATIONS_PER_STEP[scheme] < EVALUATIONS_PER_STEP[other]
+        lines.append(f"note: {count} runs step by {scheme}, which the rate was not measured with: they are costed at "
+                     f"the {other} rate per marker-evaluation, and a step's binning, sort and integration are shared "
+                     f"by {'fewer' if fewer else 'more'} evaluations, so their GPU-hours are "
+                     f"{'a lower' if fewer else 'an upper'} bound (measure: benchmarks/throughput.py --integrator {scheme})")
+    return lines

@@ -117,6 +117,41 @@ def test_estimate_counts_one_evaluation_a_step_for_the_adams_bashforth_scheme(ti
     assert cost.gpu_hours == pytest.approx(cost.evaluations / 1e6 / 3600)
 
 
+def test_each_scheme_is_costed_at_its_own_measured_rate_or_the_table_says_which_stood_in(tiny, tmp_path):
+    """A benchmark of both schemes costs each run at its own; one of the midpoint rule only (older
+    benchmarks name no scheme) costs an Adams-Bashforth run at the midpoint rate per evaluation and
+    says that this is a lower bound, since the step's fixed work is shared by half the evaluations."""
+    from ensemble.estimate import measured_rate, table
+
+    runs = expand(load_campaign(tiny(replicas=1, end_time=0.1, sample_interval=0.05)))
+    config = runs[0].config
+    multistep = [dataclasses.replace(runs[0], config=config.replace(
+        time=dataclasses.replace(config.time, integrator="adams_bashforth3")))]
+    both = tmp_path / "both.json"
+    both.write_text(json.dumps({"results": [
+        {"markers": 1000, "marker_evaluations_per_s": 2e7, "device_name": "NVIDIA H200", "integrator": "midpoint"},
+        {"markers": 1000, "marker_evaluations_per_s": 1.2e7, "device_name": "NVIDIA H200",
+         "integrator": "adams_bashforth3"}]}))
+    rate = measured_rate(both)
+    assert rate.at(1000) == pytest.approx(2e7) and rate.at(1000, "adams_bashforth3") == pytest.approx(1.2e7)
+    assert "midpoint: 1 size, 1000 markers; adams_bashforth3: 1 size" in rate.source
+    (cost,) = estimate(multistep, rate)
+    assert cost.gpu_hours == pytest.approx(cost.evaluations / 1.2e7 / 3600)
+    assert "note:" not in table(multistep, [cost], rate)
+
+    older = tmp_path / "older.json"
+    older.write_text(json.dumps({"results": [{"markers": 1000, "marker_evaluations_per_s": 2e7}]}))
+    rate = measured_rate(older)
+    assert rate.measured_with("midpoint") and not rate.measured_with("adams_bashforth3")
+    (cost,) = estimate(multistep, rate)
+    assert cost.gpu_hours == pytest.approx(cost.evaluations / 2e7 / 3600)
+    note = table(multistep, [cost], rate).splitlines()[-1]
+    assert note.startswith("note: 1 runs step by adams_bashforth3, which the rate was not measured with")
+    assert "costed at the midpoint rate" in note and "a lower bound" in note
+    assert "note:" not in table(runs, estimate(runs, rate), rate)
+    assert "note:" not in table(multistep, estimate(multistep, find_rate(rate=1e6)), find_rate(rate=1e6))
+
+
 JITTERED_SPHERES = """
 [campaign]
 name = "jittered_spheres"
@@ -214,7 +249,7 @@ def test_estimate_at_the_rate_a_store_ran_at_gives_back_its_wall_time(tiny, tmp_
     status = store.status(runs[0].id)
     assert (status.batch_size, status.steps) == (2, steps(runs[0].config))
     rate = find_rate(store=store.directory)
-    assert rate.source.startswith(f"measured in campaign runs: {store.directory} ({status.device_name}; 2 runs in 1 batch,")
+    assert rate.source.startswith(f"measured in campaign runs: {store.directory} ({status.device_name}; 2 runs; 1 batch,")
     costs = estimate(runs, rate, batch_markers=10**6)
     assert sum(c.gpu_hours for c in costs) * 3600 == pytest.approx(status.wall_time, rel=1e-9)
     assert main(["estimate", str(path), "--rate-from", str(store.directory), "--batch-markers", str(10**6)]) == 0
