@@ -6,8 +6,9 @@ within ``MATCH_TOLERANCE`` (relative) of the runs' mean, a range (``*_min``, ``*
 A condition the runs cannot supply (d/a of runs with several bodies, say) fails the match, and
 the unmatched rows are reported with the reason.
 
-- Equilibrium: the nearest simulated annulus against the reference value: difference (simulated
-  minus reference) with the band shifted likewise, and whether the reference lies in the band.
+- Equilibrium: the nearest simulated annulus (in a channel, on the reference's side of the
+  centreline) against the reference value: difference (simulated minus reference) with the band
+  shifted likewise, and whether the reference lies in the band.
   The difference is also given relative to the reference value and over the half width (the
   pipe's radius, half the channel's width): the paper's Table 2 states its "maximum 1% relative
   drift with respect to the channel half width" (section 3.2), the measure by which its own
@@ -233,6 +234,13 @@ def _rows(reference: Reference) -> list[dict]:
     return reference.table.to_dict("records")
 
 
+def _same_side(position: float, value: float, domain_kind: str) -> bool:
+    """Whether a stable ``position`` may be compared with a reference ``value``: in a pipe always
+    (r/R has one side), in a channel only on the same side of the centreline y/w = 0.5 (a run that
+    released bodies on one side says nothing of the other)."""
+    return domain_kind == "pipe" or (position - 0.5) * (value - 0.5) >= 0
+
+
 def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditions: dict[str, float], domain_kind: str
                         ) -> tuple[list[EquilibriumComparison], list[dict]]:
     """Comparisons with the rows of an equilibrium (or lift-profile: its zero crossing) data set, and the unmatched rows."""
@@ -252,7 +260,13 @@ def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditio
             unmatched.append({"reference": reference.name, "label": row["label"], "reason": reason or "no annulus found"})
             continue
         value = float(row[column])
-        nearest = int(np.argmin([abs(a.position - value) for a in equilibrium.annuli]))
+        candidates = [i for i, a in enumerate(equilibrium.annuli) if _same_side(a.position, value, domain_kind)]
+        if not candidates:
+            side = "y/w < 0.5" if value < 0.5 else "y/w > 0.5"
+            unmatched.append({"reference": reference.name, "label": row["label"],
+                              "reason": f"no stable position found on its side of the centreline ({side})"})
+            continue
+        nearest = min(candidates, key=lambda i: abs(equilibrium.annuli[i].position - value))
         annulus = equilibrium.annuli[nearest]
         compared.append(EquilibriumComparison(
             reference=reference.name, label=row["label"], source=row["source"], figure_or_table=row["figure_or_table"],

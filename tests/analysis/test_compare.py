@@ -62,6 +62,11 @@ def test_table2_measures_the_difference_over_the_half_width():
     assert inamuro.label.startswith("Inamuro")
     assert inamuro.relative_difference == pytest.approx(0.0146, abs=0.001)
     assert inamuro.difference_over_half_width == pytest.approx(0.0080, abs=0.0007)
+    one_side = compare_equilibrium(paper, load_reference("paper_table2_cylinder_equilibrium"),
+                                   {"reynolds_number": 102.0, "size_ratio": 0.125}, "channel")
+    assert [c.reference_value for c in one_side[0]] == [0.2745, 0.2732, 0.2785]  # not 0.7215 against 0.2785
+    assert one_side[1] == [{"reference": "paper_table2_cylinder_equilibrium", "label": "Pazouki & Negrut (LL SPH)",
+                            "reason": "no stable position found on its side of the centreline (y/w > 0.5)"}]
     pipe = compare_equilibrium(settled(0.62, rng), load_reference("segre_silberberg_equilibrium"),
                                {"reynolds_number": 60.0, "size_ratio": 0.1}, "pipe")[0][0]
     assert pipe.difference_over_half_width == pytest.approx(pipe.difference)
