@@ -7,8 +7,10 @@ A condition the runs cannot supply (d/a of runs with several bodies, say) fails 
 the unmatched rows are reported with the reason.
 
 - Equilibrium: the nearest simulated annulus (in a channel, on the reference's side of the
-  centreline) against the reference value: difference (simulated minus reference) with the band
-  shifted likewise, and whether the reference lies in the band.
+  centreline; where the runs found none there, the nearest annulus mirrored, y/w to 1 - y/w, as
+  plane Poiseuille flow is symmetric about its centreline) against the reference value: difference
+  (simulated minus reference) with the band shifted likewise, and whether the reference lies in
+  the band.
   The difference is also given relative to the reference value and over the half width (the
   pipe's radius, half the channel's width): the paper's Table 2 states its "maximum 1% relative
   drift with respect to the channel half width" (section 3.2), the measure by which its own
@@ -116,6 +118,7 @@ class EquilibriumComparison(_Comparison):
     relative_difference: float
     difference_over_half_width: float
     inside: bool
+    mirrored: bool = False
     settled: bool = True
     not_settled_because: str = ""
 
@@ -235,10 +238,20 @@ def _rows(reference: Reference) -> list[dict]:
 
 
 def _same_side(position: float, value: float, domain_kind: str) -> bool:
-    """Whether a stable ``position`` may be compared with a reference ``value``: in a pipe always
-    (r/R has one side), in a channel only on the same side of the centreline y/w = 0.5 (a run that
-    released bodies on one side says nothing of the other)."""
+    """Whether a stable ``position`` lies on the side of the centreline y/w = 0.5 of a reference
+    ``value`` (always in a pipe, where r/R has one side)."""
     return domain_kind == "pipe" or (position - 0.5) * (value - 0.5) >= 0
+
+
+def _facing(annuli: list, value: float, domain_kind: str) -> tuple[list[tuple[int, float, float, float]], bool]:
+    """The annuli on the side of ``value`` as (index, position, low, high): as found where any lies
+    there, otherwise (a channel's runs released on one side only) all of them mirrored to 1 - y/w,
+    with ``True``."""
+    found = [(i, a.position, a.position_low, a.position_high) for i, a in enumerate(annuli)]
+    same_side = [f for f in found if _same_side(f[1], value, domain_kind)]
+    if same_side:
+        return same_side, False
+    return [(i, 1.0 - p, 1.0 - high, 1.0 - low) for i, p, low, high in found], True
 
 
 def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditions: dict[str, float], domain_kind: str
@@ -260,23 +273,15 @@ def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditio
             unmatched.append({"reference": reference.name, "label": row["label"], "reason": reason or "no annulus found"})
             continue
         value = float(row[column])
-        candidates = [i for i, a in enumerate(equilibrium.annuli) if _same_side(a.position, value, domain_kind)]
-        if not candidates:
-            side = "y/w < 0.5" if value < 0.5 else "y/w > 0.5"
-            unmatched.append({"reference": reference.name, "label": row["label"],
-                              "reason": f"no stable position found on its side of the centreline ({side})"})
-            continue
-        nearest = min(candidates, key=lambda i: abs(equilibrium.annuli[i].position - value))
-        annulus = equilibrium.annuli[nearest]
+        facing, mirrored = _facing(equilibrium.annuli, value, domain_kind)
+        nearest, position, low, high = min(facing, key=lambda f: abs(f[1] - value))
         compared.append(EquilibriumComparison(
             reference=reference.name, label=row["label"], source=row["source"], figure_or_table=row["figure_or_table"],
-            reference_value=value, annulus=nearest, simulated=annulus.position, low=annulus.position_low,
-            high=annulus.position_high, difference=annulus.position - value,
-            difference_low=annulus.position_low - value, difference_high=annulus.position_high - value,
-            relative_difference=(annulus.position - value) / value,
-            difference_over_half_width=(annulus.position - value) / HALF_WIDTH[domain_kind],
-            inside=bool(annulus.position_low <= value <= annulus.position_high), settled=settled,
-            not_settled_because=why))
+            reference_value=value, annulus=nearest, simulated=position, low=low, high=high,
+            difference=position - value, difference_low=low - value, difference_high=high - value,
+            relative_difference=(position - value) / value,
+            difference_over_half_width=(position - value) / HALF_WIDTH[domain_kind],
+            inside=bool(low <= value <= high), mirrored=mirrored, settled=settled, not_settled_because=why))
     return compared, unmatched
 
 

@@ -163,15 +163,18 @@ def _comparison_section(metrics: dict) -> str:
         rows = [[c["group"], _named(c), sources.cite(c["source"]), c["figure_or_table"], c["reference_value"],
                  _interval(c["simulated"], c["low"], c["high"]),
                  _interval(c["difference"], c["difference_low"], c["difference_high"]),
-                 c["relative_difference"], c["difference_over_half_width"], _yes_no(c["inside"]),
-                 _settled(c)]
+                 c["relative_difference"], c["difference_over_half_width"], _yes_no(c["mirrored"]),
+                 _yes_no(c["inside"]), _settled(c)]
                 for c in comparisons["equilibrium"]]
         parts.append("<h3>Stable position</h3><p>A comparison tests an equilibrium only where the bodies have "
                      "settled; where they have not, the late-time positions are where the runs stopped. The "
                      "difference is given relative to the reference value and over the half width (pipe radius, "
-                     "half the channel width), the paper's measure in its Table 2.</p>" + _table(
+                     "half the channel width), the paper's measure in its Table 2. In a channel, runs that found no "
+                     "stable position on a reference's side of the centreline are compared with it mirrored "
+                     "(1 - y/w; the flow is symmetric about the centreline).</p>" + _table(
             ["runs", "reference", "source", "figure/table", "value", "simulated [band]",
-             "simulated - reference [band]", "difference / value", "difference / half width", "in band", "settled"], rows,
+             "simulated - reference [band]", "difference / value", "difference / half width", "mirrored", "in band", "settled"],
+            rows,
             numeric={4, 5, 6, 7, 8}))
     if comparisons["distribution"]:
         rows = [[c["group"], c["section_label"], _named(c), sources.cite(c["source"]), c["figure_or_table"],

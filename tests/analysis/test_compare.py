@@ -62,15 +62,37 @@ def test_table2_measures_the_difference_over_the_half_width():
     assert inamuro.label.startswith("Inamuro")
     assert inamuro.relative_difference == pytest.approx(0.0146, abs=0.001)
     assert inamuro.difference_over_half_width == pytest.approx(0.0080, abs=0.0007)
-    one_side = compare_equilibrium(paper, load_reference("paper_table2_cylinder_equilibrium"),
-                                   {"reynolds_number": 102.0, "size_ratio": 0.125}, "channel")
-    assert [c.reference_value for c in one_side[0]] == [0.2745, 0.2732, 0.2785]  # not 0.7215 against 0.2785
-    assert one_side[1] == [{"reference": "paper_table2_cylinder_equilibrium", "label": "Pazouki & Negrut (LL SPH)",
-                            "reason": "no stable position found on its side of the centreline (y/w > 0.5)"}]
+    assert not inamuro.mirrored
     pipe = compare_equilibrium(settled(0.62, rng), load_reference("segre_silberberg_equilibrium"),
                                {"reynolds_number": 60.0, "size_ratio": 0.1}, "pipe")[0][0]
     assert pipe.difference_over_half_width == pytest.approx(pipe.difference)
     assert pipe.relative_difference == pytest.approx(pipe.difference / 0.6)
+    assert not pipe.mirrored
+
+
+def test_a_channel_run_on_one_side_is_compared_mirrored_with_the_other_sides_references():
+    """Plane Poiseuille flow is symmetric about y/w = 0.5: bodies released on one side only are set
+    against a reference on the other side through 1 - y/w, and the comparison says so; a reference
+    on their own side is never compared across the centreline."""
+    rng = np.random.default_rng(3)
+    conditions = {"reynolds_number": 102.0, "size_ratio": 0.125}
+    table2 = load_reference("paper_table2_cylinder_equilibrium")
+    wall_side = equilibrium_from_positions(planted(rng, 30, [(0.2785, 1.0)], spread=0.001), lateral_label="y/w",
+                                           resamples=200)
+    compared, unmatched = compare_equilibrium(wall_side, table2, conditions, "channel")
+    assert not unmatched and [c.mirrored for c in compared] == [False, False, False, True]
+    pazouki = compared[3]
+    assert pazouki.reference_value == 0.7215 and pazouki.simulated == pytest.approx(1 - wall_side.annuli[0].position)
+    assert pazouki.difference == pytest.approx(0.0, abs=0.002)
+    assert (pazouki.low, pazouki.high) == pytest.approx((1 - wall_side.annuli[0].position_high,
+                                                        1 - wall_side.annuli[0].position_low))
+    far_side = equilibrium_from_positions(planted(rng, 30, [(0.7226, 1.0)], spread=0.001), lateral_label="y/w",
+                                          resamples=200)
+    compared, _ = compare_equilibrium(far_side, table2, conditions, "channel")
+    inamuro = compared[0]
+    assert inamuro.mirrored and inamuro.simulated == pytest.approx(0.2774, abs=0.001)
+    assert inamuro.difference_over_half_width == pytest.approx(2 * (0.2774 - 0.2745), abs=0.002)
+    assert [c.mirrored for c in compared] == [True, True, True, False]
 
 
 def test_lift_profile_compares_through_its_zero_crossing():
