@@ -167,6 +167,9 @@ def _refresh_interim(directory: Path, in_progress: bool) -> None:
     """With --in-progress, each checkpointed run's samples so far written as its interim.nc."""
     if not in_progress:
         return
+    if not (directory / "checkpoints").is_dir():
+        print(f"{directory.name}: no checkpoints, so the runs in progress enter as their interim.nc holds them")
+        return
     from .interim import write_interim_results
     from .store import Store
 

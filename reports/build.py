@@ -11,7 +11,7 @@ from analysis.reference import load_reference
 
 from . import figures, html
 from .metrics import analyse, has_bodies, to_metrics
-from .provenance import provenance
+from .provenance import keep_run_data, provenance
 
 
 def default_references(domain_kind: str) -> list[str]:
@@ -26,7 +26,9 @@ def default_references(domain_kind: str) -> list[str]:
 
 
 def build_report(campaign_dir, out_dir, *, references=None, in_progress: bool = False) -> Path:
-    """Analyse a campaign and write ``out_dir``/report.html, ``out_dir``/figures/*.png and ``out_dir``/metrics.json.
+    """Analyse a campaign and write ``out_dir``/report.html, ``out_dir``/figures/*.png, ``out_dir``/metrics.json
+    and ``out_dir``/data/, the run data it was built from (``keep_run_data``; ``pinch report
+    OUT_DIR/data -o OUT_DIR`` rebuilds the report from it).
 
     Settings come from the campaign's ``[analysis]`` table (manifest.json, docs/data-format.md), with
     defaults where absent. ``references`` (names of shipped data sets or paths to CSVs in the schema of
@@ -61,4 +63,5 @@ def build_report(campaign_dir, out_dir, *, references=None, in_progress: bool = 
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, allow_nan=False))
     report = out_dir / "report.html"
     report.write_text(html.render(metrics, images), encoding="utf-8")
+    keep_run_data(campaign_dir, out_dir / "data")
     return report

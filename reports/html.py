@@ -285,7 +285,8 @@ def _provenance_section(metrics: dict) -> str:
             ["pinch git commits of the runs", ", ".join(p["git_commits"])],
             ["run package versions", "; ".join(f"{k} ({v} runs)" for k, v in p["run_versions"].items())],
             ["report package versions", ", ".join(f"{k} {v}" for k, v in p["report_versions"].items())],
-            ["generated", p["generated"]]]
+            ["generated", p["generated"]],
+            ["run data", "data/ beside this page (no checkpoints): pinch report data -o . rebuilds the report"]]
     counts = _table(["runs expected", "collected", "failed", "not finished", "GPU-hours", "CPU-hours"],
                     [[p["runs_expected"], p["runs_collected"], p["runs_failed"], p["runs_missing"], p["gpu_hours"],
                       p["cpu_hours"]]], numeric={0, 1, 2, 3, 4, 5})

@@ -1,4 +1,5 @@
-"""Where a report's numbers come from: campaign file, runs done and failed, versions, devices, device-hours."""
+"""Where a report's numbers come from: campaign file, runs done and failed, versions, devices, device-hours,
+and a copy of the run data itself beside the report, from which it can be rebuilt."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import hashlib
 import importlib.metadata
 import json
 import platform
+import shutil
 from collections import Counter
 from pathlib import Path
 
@@ -14,6 +16,9 @@ import xarray as xr
 
 from analysis.collect import read_manifest, run_states
 
+#: What of a run store a report keeps beside it (``data/``): enough for ``collect`` and ``provenance``, no checkpoints.
+KEPT_CAMPAIGN_FILES = ("campaign.toml", "manifest.json")
+KEPT_RUN_FILES = ("config.json", "status.json", "result.nc", "interim.nc")
 REPORT_PACKAGES = ("pinch-sph", "numpy", "scipy", "pandas", "xarray", "matplotlib", "netCDF4", "dask")
 
 
@@ -68,3 +73,26 @@ def provenance(campaign_dir, collection: xr.Dataset) -> dict:
         "report_versions": {package: _version(package) for package in REPORT_PACKAGES} | {"python": platform.python_version()},
         "generated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
+
+
+def keep_run_data(campaign_dir, destination) -> Path:
+    """Copy what the report on ``campaign_dir`` was built from into ``destination``, laid out as a run
+    store (campaign.toml, manifest.json, each run's config, status and result or interim dataset;
+    no checkpoints), so that ``pinch report DESTINATION`` rebuilds the report once the store is
+    gone. A ``destination`` that is ``campaign_dir`` itself is left as it is. Returns ``destination``."""
+    source, destination = Path(campaign_dir), Path(destination)
+    if destination.exists() and destination.resolve() == source.resolve():
+        return destination
+    shutil.rmtree(destination, ignore_errors=True)
+    (destination / "runs").mkdir(parents=True)
+    for name in KEPT_CAMPAIGN_FILES:
+        if (source / name).is_file():
+            shutil.copy2(source / name, destination / name)
+    for run in read_manifest(source)["runs"]:
+        kept = [source / "runs" / run["id"] / name for name in KEPT_RUN_FILES]
+        kept = [path for path in kept if path.is_file()]
+        if kept:
+            (destination / "runs" / run["id"]).mkdir()
+            for path in kept:
+                shutil.copy2(path, destination / "runs" / run["id"] / path.name)
+    return destination

@@ -89,6 +89,14 @@ def test_the_cli_reports_a_campaign_in_progress_and_names_its_runs_in_progress(h
     assert metrics["notes"][0].startswith(f"runs still in progress, collected to their last checkpoint: {runs[0].id} "
                                           f"to t* = {t_star:.3g} of 0.02")
     assert main(["collect", str(store.directory), "--in-progress", "-o", str(tmp_path / "c.nc")]) == 0
+    kept = out / "data"
+    assert sorted(p.name for p in (kept / "runs" / runs[0].id).iterdir()) == ["config.json", "interim.nc", "status.json"]
+    assert not (kept / "checkpoints").exists()
+    again = tmp_path / "again"
+    assert main(["report", str(kept), "--in-progress", "-o", str(again)]) == 0, "the kept data lost its run in progress"
+    rebuilt = json.loads((again / "metrics.json").read_text())
+    assert {k: v for k, v in rebuilt.items() if k != "provenance"} == {k: v for k, v in metrics.items() if k != "provenance"}
+    assert rebuilt["provenance"]["in_progress_runs"] == [runs[0].id]
 
 
 def test_no_interim_result_outlives_its_checkpoint(half_done):

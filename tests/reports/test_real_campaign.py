@@ -1,6 +1,7 @@
 """A report built from a tiny real campaign: the solver runs it through the ensemble, the report reads the store."""
 
 import json
+import shutil
 
 from ensemble.cli import main
 from reports import build_report
@@ -57,3 +58,25 @@ def test_report_of_a_real_campaign(tmp_path):
     manifest = json.loads((root / "tiny_spheres" / "manifest.json").read_text())
     assert len({run["id"] for run in manifest["runs"]}) == 3
     assert "tiny_spheres" in page and (root / "tiny_spheres" / "collection.nc").exists()
+
+
+def test_a_report_is_rebuilt_from_the_data_it_keeps_once_its_store_is_gone(tmp_path):
+    """A report keeps its runs' data (no checkpoints) beside it; `pinch report DATA` rebuilds the
+    same numbers from it after the store is deleted, also in place (-o the report's own directory)."""
+    path = tmp_path / "tiny.toml"
+    path.write_text(CAMPAIGN.replace("replicas = 3", "replicas = 2"))
+    root = tmp_path / "runs"
+    assert main(["run", str(path), "--root", str(root), "--device", "cpu"]) == 0
+    out = tmp_path / "report"
+    assert main(["report", str(path), "--root", str(root), "-o", str(out)]) == 0
+    first = json.loads((out / "metrics.json").read_text())
+    assert sorted(p.name for p in (out / "data").iterdir()) == ["campaign.toml", "manifest.json", "runs"]
+    shutil.rmtree(root)
+    for rebuilt_in in (tmp_path / "elsewhere", out):
+        assert main(["report", str(out / "data"), "-o", str(rebuilt_in)]) == 0
+        rebuilt = json.loads((rebuilt_in / "metrics.json").read_text())
+        assert {k: v for k, v in rebuilt.items() if k != "provenance"} == {k: v for k, v in first.items() if k != "provenance"}
+        p, q = rebuilt["provenance"], first["provenance"]
+        assert (p["runs_collected"], p["cpu_hours"], p["campaign_file_sha256"]) == \
+               (q["runs_collected"], q["cpu_hours"], q["campaign_file_sha256"])
+    assert len(list((out / "data" / "runs").glob("*/result.nc"))) == 2
