@@ -167,14 +167,14 @@ def _refresh_interim(directory: Path, in_progress: bool) -> None:
     """With --in-progress, each checkpointed run's samples so far written as its interim.nc."""
     if not in_progress:
         return
-    if not (directory / "checkpoints").is_dir():
-        print(f"{directory.name}: no checkpoints, so the runs in progress enter as their interim.nc holds them")
-        return
     from .interim import write_interim_results
     from .store import Store
 
     written = write_interim_results(Store(directory))
-    print(f"{directory.name}: {len(written)} runs in progress, collected to their last checkpoint")
+    if written is None:
+        print(f"{directory.name}: no checkpoints, so the runs in progress enter as their interim.nc holds them")
+    else:
+        print(f"{directory.name}: {len(written)} runs in progress, collected to their last checkpoint")
 
 
 def _collect(args: argparse.Namespace) -> int:

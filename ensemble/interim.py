@@ -11,12 +11,17 @@ from __future__ import annotations
 from .store import Store, config_key
 
 
-def write_interim_results(store: Store) -> dict[str, float]:
+def write_interim_results(store: Store) -> dict[str, float] | None:
     """For every run of the store's manifest that is not done and whose batch has a checkpoint,
     writes its samples so far as runs/<id>/interim.nc; deletes the interim.nc of the others
     (finished, failed, or no longer checkpointed), so none outlives what it shows. Returns the
-    time of the last sample [s] of each run written."""
+    time of the last sample [s] of each run written; ``None``, touching nothing, for a store that
+    has never checkpointed (no checkpoints/, as in the run data a report keeps), whose interim.nc
+    are all there is of its runs in progress."""
     from solver import SimulationDiverged, checkpoint_datasets
+
+    if not (store.directory / "checkpoints").is_dir():
+        return None
 
     manifest = store.manifest()
     runs = manifest["runs"]

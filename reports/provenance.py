@@ -89,8 +89,7 @@ def keep_run_data(campaign_dir, destination) -> Path:
         if (source / name).is_file():
             shutil.copy2(source / name, destination / name)
     for run in read_manifest(source)["runs"]:
-        kept = [source / "runs" / run["id"] / name for name in KEPT_RUN_FILES]
-        kept = [path for path in kept if path.is_file()]
+        kept = [path for name in KEPT_RUN_FILES if (path := source / "runs" / run["id"] / name).is_file()]
         if kept:
             (destination / "runs" / run["id"]).mkdir()
             for path in kept:
