@@ -1,9 +1,10 @@
 """Campaign files: TOML read into typed, validated models (docs/campaigns.md is the schema).
 
-``load_campaign(path, scale)`` reads the file, applies the ``[scale.NAME]`` overrides, validates
-every table and every sweep point, and returns a ``Campaign``. Any error raises ``CampaignError``
-naming the file, the key path (where the value was written: a scale table or a sweep entry) and
-the rule; nothing is run from a file that does not load.
+``load_campaign(path, scale)`` reads the file, applies the ``[scale.NAME]`` overrides (over those of
+the scale it ``extends``, if it names one), validates every table and every sweep point, and
+returns a ``Campaign``. Any error raises ``CampaignError`` naming the file, the key path (where the
+value was written: a scale table or a sweep entry) and the rule; nothing is run from a file that
+does not load.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from .tables import (
 
 SECTIONS = ("campaign", "base", "sweep", "placement", "scale", "analysis")
 SCALABLE = ("campaign", "base", "sweep", "placement", "analysis")
+EXTENDS = "extends"  #: the key of a scale table naming the scale it builds on
 DOMAINS = ("pipe", "channel", "duct")
 BODY_STARTS = ("with_fluid", "at_rest")
 FIGURES = ("trajectories", "distributions", "stable_position", "velocity_profile", "lift_profile")
@@ -160,20 +162,47 @@ def load_campaign(path: str | Path, scale: str | None = None) -> Campaign:
     return _validated(doc, file, raw_text, scale, scales)
 
 
+def scale_lineage(scales: dict, scale: str, file: str) -> list[str]:
+    """The scale tables ``[scale.<scale>]`` is made of, the one it extends first and itself last.
+
+    A scale table may name another with ``extends = "NAME"``: it is that scale (itself perhaps an
+    extension) with its own keys merged over it, so that a variant states only what it changes.
+    """
+    lineage = [scale]
+    while True:
+        table = scales[lineage[-1]]
+        if not isinstance(table, dict) or EXTENDS not in table:
+            return lineage[::-1]
+        parent = table[EXTENDS]
+        where = f"scale.{lineage[-1]}.{EXTENDS}"
+        if not isinstance(parent, str) or parent not in scales:
+            defined = ", ".join(s for s in scales if s != lineage[-1]) or "none"
+            raise CampaignError(file, where, f"must name another scale table of the file (it defines: {defined})",
+                                parent)
+        if parent in lineage:
+            cycle = " -> ".join([*lineage[lineage.index(parent):], parent])
+            raise CampaignError(file, where, f"scales may not extend themselves, directly or in a cycle ({cycle})",
+                                parent)
+        lineage.append(parent)
+
+
 def _validated(doc: dict, file: str, raw_text: str, scale: str | None, scales: dict) -> Campaign:
-    """The Campaign of the parsed file ``doc`` with ``[scale.<scale>]`` merged in."""
-    overridden: set[str] = set()
-    if scale is not None:
-        overrides = Table(scales[scale], f"scale.{scale}", file)
+    """The Campaign of the parsed file ``doc`` with ``[scale.<scale>]`` (and what it extends) merged in."""
+    written_by: dict[str, str] = {}  # overridden key path -> the scale table whose value it holds
+    for layer in scale_lineage(scales, scale, file) if scale is not None else []:
+        overrides = Table(scales[layer], f"scale.{layer}", file)
         for section in overrides.data:
-            if section not in SCALABLE:
-                overrides.fail(section, f"a scale overrides only {', '.join(SCALABLE)}", overrides.data[section])
-        _merge(doc, overrides.data, "", overridden)
+            if section not in SCALABLE and section != EXTENDS:
+                overrides.fail(section, f"a scale overrides only {', '.join(SCALABLE)} (and may name the scale "
+                               f"it {EXTENDS})", overrides.data[section])
+        _merge(doc, {k: v for k, v in overrides.data.items() if k != EXTENDS}, "", written_by, layer)
 
     def locate(key: str) -> str:
-        if key in overridden:
-            return f"scale.{scale}.{key}"
-        if any(o.startswith(key + ".") for o in overridden):
+        parts = key.split(".")
+        for end in range(len(parts), 0, -1):  # the key itself, else the table a scale replaced whole
+            if ".".join(parts[:end]) in written_by:
+                return f"scale.{written_by['.'.join(parts[:end])]}.{key}"
+        if any(o.startswith(key + ".") for o in written_by):
             return f"{key} (with [scale.{scale}] applied)"
         return key
 
@@ -196,15 +225,17 @@ def _validated(doc: dict, file: str, raw_text: str, scale: str | None, scales: d
                     analysis=analysis, scales=tuple(scales))
 
 
-def _merge(doc: dict, overrides: dict, prefix: str, overridden: set[str]) -> None:
-    """Deep-merges ``overrides`` into ``doc``: tables merge key by key, other values replace."""
+def _merge(doc: dict, overrides: dict, prefix: str, written_by: dict[str, str], layer: str) -> None:
+    """Deep-merges ``overrides`` (scale ``layer``'s) into ``doc``: tables merge key by key, other values replace."""
     for key, value in overrides.items():
         path = f"{prefix}{key}"
         if isinstance(value, dict) and isinstance(doc.get(key), dict):
-            _merge(doc[key], value, path + ".", overridden)
+            _merge(doc[key], value, path + ".", written_by, layer)
         else:
             doc[key] = copy.deepcopy(value)
-            overridden.add(path)
+            for inner in [k for k in written_by if k.startswith(path + ".")]:
+                del written_by[inner]
+            written_by[path] = layer
 
 
 def _parse_sweep(raw: Any, file: str, locate) -> tuple[str, dict[str, list]]:

@@ -18,7 +18,7 @@ def blocks(doc: str, language: str) -> list[str]:
 
 
 def test_the_complete_campaign_example_expands(tmp_path):
-    example, scales, analysis = blocks("campaigns.md", "toml")
+    example, scales, extended, analysis = blocks("campaigns.md", "toml")
     path = tmp_path / "example.toml"
     path.write_text(example, encoding="utf-8")
     runs = expand(load_campaign(path, "ci"))
@@ -27,6 +27,15 @@ def test_the_complete_campaign_example_expands(tmp_path):
     # The [analysis] example is valid with the example's sweep.
     path.write_text(example.split("[analysis]")[0] + analysis, encoding="utf-8")
     assert load_campaign(path, "ci").analysis["parameter"] == "base.reynolds"
+
+
+def test_the_extends_example_is_the_ci_scale_at_one_sweep_point(tmp_path):
+    example, _, extended, _ = blocks("campaigns.md", "toml")
+    path = tmp_path / "example.toml"
+    path.write_text(example.replace("[analysis]", extended + "\n[analysis]"), encoding="utf-8")
+    coarse = expand(load_campaign(path, "short_coarse"))
+    ci_at_60 = [r for r in expand(load_campaign(path, "ci")) if r.parameters["base.reynolds"] == 60.0]
+    assert len(coarse) == 2 and [r.id for r in coarse] == [r.id for r in ci_at_60]
 
 
 def test_the_slurm_example_submits_one_single_threaded_gpu_worker_per_job():

@@ -124,6 +124,43 @@ def test_scale_overrides_merge_into_the_file(tmp_path):
     assert run.config.time.end_time == 0.01 and run.config.time.sample_interval == 0.01
 
 
+
+EXTENDED = """
+[scale.short]
+campaign.replicas = 1
+base.time.end_time = 0.01
+sweep.base.body_force = [5.0e-3, 1.0e-2]
+
+[scale.short_viscous]
+extends = "short"
+base.fluid.viscosity = 2.0e-3
+sweep.base.body_force = [2.0e-2]
+
+[scale.short_viscous_long]
+extends = "short_viscous"
+base.time.end_time = 0.02
+"""
+
+WRITTEN_OUT = """
+[scale.short_viscous_long]
+campaign.replicas = 1
+base.time.end_time = 0.02
+base.fluid.viscosity = 2.0e-3
+sweep.base.body_force = [2.0e-2]
+"""
+
+
+def test_a_scale_that_extends_another_is_that_scale_with_its_own_keys_over_it(tmp_path):
+    """``extends`` chains: the runs (ids included) are those of the tables written out merged by hand,
+    the extending scale's values win and its lists replace the extended scale's."""
+    chained = load_campaign(tiny_campaign(tmp_path, name="chained", extra=EXTENDED), "short_viscous_long")
+    written = load_campaign(tiny_campaign(tmp_path, name="written", extra=WRITTEN_OUT), "short_viscous_long")
+    assert [r.id for r in expand(chained)] == [r.id for r in expand(written)]
+    (run,) = expand(chained)
+    assert run.config.time.end_time == 0.02 and run.config.fluid.viscosity == 2.0e-3
+    assert [r.config.time.end_time for r in expand(load_campaign(chained.file, "short"))] == [0.01, 0.01]
+    assert chained.scale == "short_viscous_long"
+
 DIMENSIONLESS = """
 [campaign]
 name = "dimensionless"
