@@ -57,3 +57,17 @@ def test_references_named_by_a_campaign_exist(path):
 
     for name in load_campaign(path).analysis.get("reference", []):
         assert len(load_reference(name).table) > 0, name
+
+
+REPORT_MANIFESTS = sorted((Path(__file__).parents[2] / "reports").glob("*/data/manifest.json"))
+
+
+@pytest.mark.parametrize("manifest_path", REPORT_MANIFESTS, ids=lambda p: p.parents[1].name)
+def test_a_committed_report_s_scale_still_expands_to_its_runs(manifest_path):
+    """A report that carries its runs (data/) names the campaign and scale that made them: that scale,
+    as the campaign file now reads (through any ``extends``), expands to the same run ids, so that a
+    ``pinch run`` of it on the report's store finds them done and a new store reruns the same runs."""
+    manifest = json.loads(manifest_path.read_text())
+    campaign = Path(__file__).parents[2] / "campaigns" / f"{manifest['campaign']}.toml"
+    expanded = expand(load_campaign(campaign, manifest["scale"]))
+    assert sorted(r.id for r in expanded) == sorted(r["id"] for r in manifest["runs"])
