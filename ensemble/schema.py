@@ -162,7 +162,7 @@ def load_campaign(path: str | Path, scale: str | None = None) -> Campaign:
     return _validated(doc, file, raw_text, scale, scales)
 
 
-def scale_lineage(scales: dict, scale: str, file: str) -> list[str]:
+def _scale_lineage(scales: dict, scale: str, file: str) -> list[str]:
     """The scale tables ``[scale.<scale>]`` is made of, the one it extends first and itself last.
 
     A scale table may name another with ``extends = "NAME"``: it is that scale (itself perhaps an
@@ -189,7 +189,7 @@ def scale_lineage(scales: dict, scale: str, file: str) -> list[str]:
 def _validated(doc: dict, file: str, raw_text: str, scale: str | None, scales: dict) -> Campaign:
     """The Campaign of the parsed file ``doc`` with ``[scale.<scale>]`` (and what it extends) merged in."""
     written_by: dict[str, str] = {}  # overridden key path -> the scale table whose value it holds
-    for layer in scale_lineage(scales, scale, file) if scale is not None else []:
+    for layer in _scale_lineage(scales, scale, file) if scale is not None else []:
         overrides = Table(scales[layer], f"scale.{layer}", file)
         for section in overrides.data:
             if section not in SCALABLE and section != EXTENDS:
