@@ -200,8 +200,9 @@ def _validated(doc: dict, file: str, raw_text: str, scale: str | None, scales: d
     def locate(key: str) -> str:
         parts = key.split(".")
         for end in range(len(parts), 0, -1):  # the key itself, else the table a scale replaced whole
-            if ".".join(parts[:end]) in written_by:
-                return f"scale.{written_by['.'.join(parts[:end])]}.{key}"
+            layer = written_by.get(".".join(parts[:end]))
+            if layer is not None:
+                return f"scale.{layer}.{key}"
         if any(o.startswith(key + ".") for o in written_by):
             return f"{key} (with [scale.{scale}] applied)"
         return key

@@ -11,7 +11,8 @@ from ensemble.estimate import estimate, find_rate
 from ensemble.expand import expand
 from ensemble.schema import load_campaign
 
-CAMPAIGNS = sorted((Path(__file__).parents[2] / "campaigns").glob("*.toml"))
+CAMPAIGNS_DIR = Path(__file__).parents[2] / "campaigns"
+CAMPAIGNS = sorted(CAMPAIGNS_DIR.glob("*.toml"))
 STUDIES = ["poiseuille_transient", "cylinder_2d", "single_sphere", "segre_silberberg", "reynolds_sweep",
            "concentration", "interparticle_distance", "spheroid_skewness", "sphere_size", "dense_ellipsoids"]
 
@@ -27,7 +28,7 @@ def test_every_study_of_the_paper_has_a_campaign_with_the_three_scales():
     names = {p.stem for p in CAMPAIGNS}
     assert set(STUDIES) <= names
     for name in STUDIES:
-        assert {"ci", "gpu", "paper"} <= set(scales(Path(__file__).parents[2] / "campaigns" / f"{name}.toml")), name
+        assert {"ci", "gpu", "paper"} <= set(scales(CAMPAIGNS_DIR / f"{name}.toml")), name
 
 
 @pytest.mark.parametrize("path", CAMPAIGNS, ids=lambda p: p.stem)
@@ -59,7 +60,7 @@ def test_references_named_by_a_campaign_exist(path):
         assert len(load_reference(name).table) > 0, name
 
 
-REPORT_MANIFESTS = sorted((Path(__file__).parents[2] / "reports").glob("*/data/manifest.json"))
+REPORT_MANIFESTS = sorted((CAMPAIGNS_DIR.parent / "reports").glob("*/data/manifest.json"))
 
 
 @pytest.mark.parametrize("manifest_path", REPORT_MANIFESTS, ids=lambda p: p.parents[1].name)
@@ -68,6 +69,6 @@ def test_a_committed_report_s_scale_still_expands_to_its_runs(manifest_path):
     as the campaign file now reads (through any ``extends``), expands to the same run ids, so that a
     ``pinch run`` of it on the report's store finds them done and a new store reruns the same runs."""
     manifest = json.loads(manifest_path.read_text())
-    campaign = Path(__file__).parents[2] / "campaigns" / f"{manifest['campaign']}.toml"
+    campaign = CAMPAIGNS_DIR / f"{manifest['campaign']}.toml"
     expanded = expand(load_campaign(campaign, manifest["scale"]))
     assert sorted(r.id for r in expanded) == sorted(r["id"] for r in manifest["runs"])

@@ -18,7 +18,7 @@ def blocks(doc: str, language: str) -> list[str]:
 
 
 def test_the_complete_campaign_example_expands(tmp_path):
-    example, scales, extended, analysis = blocks("campaigns.md", "toml")
+    example, scales, _, analysis = blocks("campaigns.md", "toml")
     path = tmp_path / "example.toml"
     path.write_text(example, encoding="utf-8")
     runs = expand(load_campaign(path, "ci"))

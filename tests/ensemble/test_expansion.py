@@ -124,7 +124,6 @@ def test_scale_overrides_merge_into_the_file(tmp_path):
     assert run.config.time.end_time == 0.01 and run.config.time.sample_interval == 0.01
 
 
-
 EXTENDED = """
 [scale.short]
 campaign.replicas = 1
@@ -160,6 +159,7 @@ def test_a_scale_that_extends_another_is_that_scale_with_its_own_keys_over_it(tm
     assert run.config.time.end_time == 0.02 and run.config.fluid.viscosity == 2.0e-3
     assert [r.config.time.end_time for r in expand(load_campaign(chained.file, "short"))] == [0.01, 0.01]
     assert chained.scale == "short_viscous_long"
+
 
 DIMENSIONLESS = """
 [campaign]
