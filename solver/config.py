@@ -120,7 +120,9 @@ class FluidConfig:
     eos_exponent: gamma of the Tait equation, Eq. 7 [1];
     viscous_regularisation: epsilon of the Morris viscous term, Eq. 6 [1];
     xsph: zeta of the XSPH correction, Eq. 11 [1];
-    background_pressure: constant added to the Tait pressure [Pa] (0 is Eq. 7 as written).
+    background_pressure: constant added to the Tait pressure [Pa] (0 is Eq. 7 as written);
+    density_diffusion: delta of the Molteni & Colagrossi density diffusion term added to Eq. 4
+    (solver.kernels.sph.fluid_rates) [1]; 0, the default, is the paper's scheme, 0.1 their value.
     """
 
     density: float = 1000.0
@@ -131,6 +133,7 @@ class FluidConfig:
     viscous_regularisation: float = 0.01
     xsph: float = 0.5
     background_pressure: float = 0.0
+    density_diffusion: float = 0.0
 
     @property
     def kinematic_viscosity(self) -> float:
@@ -249,7 +252,8 @@ class SimulationConfig:
 
     #: Options added after run ids were first handed out (dotted paths), left out of the JSON at
     #: their default so that the runs of existing campaigns keep their ids and checkpoints.
-    LATER_OPTIONS: ClassVar[dict[str, Any]] = {"hold_flow_rate": False, "time.integrator": "midpoint"}
+    LATER_OPTIONS: ClassVar[dict[str, Any]] = {"hold_flow_rate": False, "time.integrator": "midpoint",
+                                                   "fluid.density_diffusion": 0.0}
 
     domain: Domain
     time: TimeConfig
@@ -378,6 +382,7 @@ def _validate(c: SimulationConfig) -> None:
     _positive("fluid.eos_exponent", f.eos_exponent)
     _positive("fluid.viscous_regularisation", f.viscous_regularisation)
     _in_range("fluid.xsph", f.xsph, 0.0, 1.0)
+    _in_range("fluid.density_diffusion", f.density_diffusion, 0.0, 1.0)
     if f.reference_velocity is not None:
         _positive("fluid.reference_velocity", f.reference_velocity)
     if not (math.isfinite(f.background_pressure) and f.background_pressure >= 0):

@@ -81,6 +81,7 @@ def sph_params(config: SimulationConfig) -> sph.SPHParams:
     p.eps_h2 = f.viscous_regularisation * h * h
     p.xsph = f.xsph
     p.max_slip_factor = MAX_SLIP_FACTOR
+    p.density_diffusion = f.density_diffusion * h * config.sound_speed
     return p
 
 

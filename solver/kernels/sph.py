@@ -50,7 +50,8 @@ class SPHParams:
     rho0: reference density [kg/m^3]; eos_scale: c_s^2 rho0 / gamma of Eq. 7 [Pa];
     gamma: Tait exponent [1]; background_pressure [Pa]; viscosity: mu [Pa s];
     eps_h2: epsilon h^2 of Eq. 6 [m^2]; xsph: zeta of Eq. 11 [1];
-    max_slip_factor: beta_max of the no-slip extrapolation [1].
+    max_slip_factor: beta_max of the no-slip extrapolation [1];
+    density_diffusion: delta h c_s of the density diffusion term (fluid_rates) [m^2/s].
     """
 
     h: float
@@ -65,6 +66,7 @@ class SPHParams:
     eps_h2: float
     xsph: float
     max_slip_factor: float
+    density_diffusion: float
 
 
 @wp.func
@@ -283,6 +285,13 @@ def fluid_rates(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica:
                 drho_dt: wp.array(dtype=float), dv_dt: wp.array(dtype=wp.vec3)):
     """Continuity (Eq. 4, with XSPH velocities) and momentum (Eqs. 5-6) for each fluid marker.
 
+    Continuity may carry the density diffusion term of Molteni & Colagrossi (2009, Comput. Phys.
+    Commun. 180, 861), delta h c_s sum_j 2 (rho_j - rho_i) V_j (x_ji . grad_i W_ij) / (r^2 +
+    epsilon h^2), a Brookshaw Laplacian delta h c_s nabla^2 rho that damps the density (and so
+    pressure) noise of weak compressibility. It runs over fluid pairs only, so it is antisymmetric
+    and moves no volume through walls or bodies; its regularisation is Eq. 6's epsilon h^2
+    (0.01 h^2 by default, as theirs). The paper has no such term: density_diffusion 0 is its scheme.
+
     Boundary neighbours enter the pressure term with their extrapolated pressure, and the viscous
     term with the no-slip extrapolation described in the module docstring (boundary_omega: the
     angular velocity of a BCE marker's body; walls do not rotate). position_mass,
@@ -300,6 +309,7 @@ def fluid_rates(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica:
     ti = record_position(own_transport)
     pi_over_rho2 = own_transport[3]
     drho = float(0.0)
+    diffusion = float(0.0)
     acc = wp.vec3(0.0)
     cp = cell_position(grid, xi)
     rep = replica[i]
@@ -325,9 +335,12 @@ def fluid_rates(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica:
                 elif kind[j] == WALL:
                     depth_i = distance_to_wall(walls, xi, xij, surface_normal[j], surface_depth[j])
                     vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
-                drho += pair_div(mj, rhoj) * wp.dot(ti - record_position(tp), grad)
+                volume_j = pair_div(mj, rhoj)
+                drho += volume_j * wp.dot(ti - record_position(tp), grad)
+                if kind[j] == FLUID:
+                    diffusion += volume_j * (rhoj - rhoi) * pair_div(wp.dot(xij, grad), r2 + params.eps_h2)
                 acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, tp[3], mj, params)
-    drho_dt[i] = rhoi * drho
+    drho_dt[i] = rhoi * drho - 2.0 * params.density_diffusion * diffusion
     dv_dt[i] = acc + body_force[rep]
 
 

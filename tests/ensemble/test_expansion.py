@@ -73,6 +73,16 @@ def test_holding_the_flow_rate_keeps_the_ids_of_runs_that_do_not():
     assert force <= {r.id for r in expand(load_campaign(path, "gpu_period_2w"))}
 
 
+def test_density_diffusion_keeps_the_ids_of_runs_without_it():
+    """fluid.density_diffusion came after run ids were handed out: at its default (0) it stays out
+    of the id, so the period-w baseline keeps the id of its store and report, and its variant with
+    the term gets one of its own."""
+    path = REPO / "campaigns" / "cylinder_2d.toml"
+    assert [r.id for r in expand(load_campaign(path, "cpu_free_w_near_equilibrium"))] == ["f4c7fcfbe6"]
+    (variant,) = expand(load_campaign(path, "cpu_free_w_density_diffusion"))
+    assert variant.config.fluid.density_diffusion == 0.1 and variant.id != "f4c7fcfbe6"
+
+
 def test_a_body_started_at_rest_gets_zero_velocities_and_its_own_id(tmp_path):
     """base.body.start = "at_rest" releases a body from rest into the steady flow; the default
     ("with_fluid") leaves the velocities to the solver and keeps the ids runs already have."""

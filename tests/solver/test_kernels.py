@@ -75,8 +75,9 @@ def test_tait_equation_of_state(config, device):
 
 
 def _all_pairs_rates(sim) -> tuple[np.ndarray, np.ndarray]:
-    """drho/dt and dv/dt of every marker from Eqs. 4-6 and 10-11 summed over all pairs in float64
-    (no cells, no stencil): the unoptimised reference for the cell-list kernels."""
+    """drho/dt and dv/dt of every marker from Eqs. 4-6 and 10-11, with the density diffusion term,
+    summed over all pairs in float64 (no cells, no stencil): the unoptimised reference for the
+    cell-list kernels."""
     s, cfg = sim.state(), sim.config
     p = sph_params(cfg)
     x, v, rho, m = (s[k].astype(np.float64) for k in ("x", "v", "rho", "mass"))
@@ -94,6 +95,9 @@ def _all_pairs_rates(sim) -> tuple[np.ndarray, np.ndarray]:
     t = v + p.xsph * np.einsum("ij,ijk->ik", m[None, :] / rho_bar * w, v[None, :, :] - v[:, None, :])
     dt_ab = t[:, None, :] - t[None, :, :]
     drho = rho * np.einsum("j,ijk,ijk->i", m / rho, dt_ab, grad)
+    fluid_pair = (s["kind"][:, None] == sph.FLUID) & (s["kind"][None, :] == sph.FLUID)
+    brookshaw = fluid_pair * (m / rho)[None, :] * (rho[None, :] - rho[:, None]) * np.einsum("ijk,ijk->ij", d, grad)
+    drho -= 2 * p.density_diffusion * np.sum(brookshaw / (r**2 + p.eps_h2), axis=1)
     viscous = m[None, :] * 2 * p.viscosity * np.einsum("ijk,ijk->ij", d, grad) / (rho_bar**2 * (r**2 + p.eps_h2))
     vab = v[:, None, :] - v[None, :, :]
     pressure_term = m[None, :] * (pressure[:, None] / rho[:, None] ** 2 + pressure[None, :] / rho[None, :] ** 2)
@@ -104,13 +108,14 @@ def _all_pairs_rates(sim) -> tuple[np.ndarray, np.ndarray]:
 DX = 1e-4
 
 
-def _jittered_box(cells, smoothing_ratio) -> SimulationConfig:
+def _jittered_box(cells, smoothing_ratio, density_diffusion=0.0) -> SimulationConfig:
     """A periodic box of ``cells`` spacings per axis, fluid jittered by 0.2 dx, for the all-pairs comparisons."""
     from solver import BoxDomain, FluidConfig, TimeConfig
 
     return SimulationConfig(domain=BoxDomain(size=tuple(c * DX for c in cells)), spacing=DX, jitter=0.2, seed=5,
                             smoothing_ratio=smoothing_ratio,
-                            fluid=FluidConfig(reference_velocity=1e-2), body_force=(0.1, 0.0, 0.0),
+                            fluid=FluidConfig(reference_velocity=1e-2, density_diffusion=density_diffusion),
+                            body_force=(0.1, 0.0, 0.0),
                             time=TimeConfig(end_time=1e-3, sample_interval=1e-3))
 
 
@@ -125,15 +130,17 @@ def _assert_rates_match_all_pairs(sim) -> None:
     np.testing.assert_allclose(dv, dv_ref, rtol=0, atol=5e-6 * np.abs(dv_ref).max())
 
 
-@pytest.mark.parametrize("reach, smoothing_ratio, cells", [
-    (1, 1.4, (9, 10, 11)), (2, 1.4, (9, 10, 11)), (3, 1.4, (9, 10, 11)), (2, 2.0, (13, 14, 15))])
-def test_cell_list_rates_match_all_pairs_to_float32_roundoff(reach, smoothing_ratio, cells, device):
+@pytest.mark.parametrize("reach, smoothing_ratio, cells, density_diffusion", [
+    (1, 1.4, (9, 10, 11), 0.0), (2, 1.4, (9, 10, 11), 0.0), (3, 1.4, (9, 10, 11), 0.0), (2, 2.0, (13, 14, 15), 0.0),
+    (2, 1.4, (9, 10, 11), 0.1)])
+def test_cell_list_rates_match_all_pairs_to_float32_roundoff(reach, smoothing_ratio, cells, density_diffusion, device):
     """The optimised rates (cell-sorted markers, trimmed stencils, pressure once per marker) equal a
     float64 all-pairs sum of the same equations to float32 round-off, for a jittered periodic box
-    with random velocities and densities, at h = 1.4 dx and at h = 2 dx (about 270 neighbours)."""
+    with random velocities and densities, at h = 1.4 dx and at h = 2 dx (about 270 neighbours), and
+    with the density diffusion term."""
     from solver import Simulation
 
-    config = _jittered_box(cells, smoothing_ratio)
+    config = _jittered_box(cells, smoothing_ratio, density_diffusion)
     sim = Simulation(config, device=device, neighbour_reach=reach)
     rng = np.random.default_rng(1)
     sim.set_fluid_velocities(rng.normal(0, 1e-2, (sim.fluid_count, 3)))
@@ -175,3 +182,56 @@ def test_midpoint_rates_across_periodic_faces_match_all_pairs(device):
     assert ((x[:, 0] >= size[0]) | (x[:, 2] < 0)).sum() > 100, "markers must have crossed the faces"
     integrator.evaluate_rates()
     _assert_rates_match_all_pairs(sim)
+
+
+def _rates_at_rest(config: SimulationConfig, rho_of_x, device):
+    """drho/dt of each fluid marker, with its position, for a fluid at rest whose density is
+    ``rho_of_x(x)`` [kg/m^3]: at rest Eq. 4 gives zero, so what remains is the diffusion term."""
+    from solver import Simulation
+
+    sim = Simulation(config, device=device)
+    m = sim.markers
+    fluid = m.kind.numpy() == sph.FLUID
+    rho = m.rho.numpy()
+    rho[fluid] = rho_of_x(m.x.numpy()[fluid].astype(np.float64))
+    m.rho.assign(rho.astype(np.float32))
+    sim.integrator.sort()
+    sim.integrator.evaluate_rates()
+    fluid = m.kind.numpy() == sph.FLUID
+    return sim, m.x.numpy()[fluid].astype(np.float64), m.drho_dt.numpy()[fluid].astype(np.float64)
+
+
+def test_density_diffusion_is_delta_h_c_times_the_laplacian_of_density(device):
+    """On a lattice at rest with rho = rho_0 (1 + eps cos k x), the Molteni-Colagrossi term is
+    delta h c_s nabla^2 rho = -delta h c_s k^2 eps rho_0 cos k x: the projection on cos k x within
+    1% (k h = 0.27, 32 spacings a wavelength) and no marker off the cosine by more than 4% of its
+    amplitude."""
+    from solver import BoxDomain, FluidConfig, TimeConfig
+
+    config = SimulationConfig(domain=BoxDomain(size=(32 * DX, 9 * DX, 9 * DX)), spacing=DX,
+                              fluid=FluidConfig(reference_velocity=1e-2, density_diffusion=0.1),
+                              time=TimeConfig(end_time=1e-3, sample_interval=1e-3))
+    k, eps, rho0 = 2 * np.pi / config.domain.size[0], 0.01, config.fluid.density
+    _, x, drho = _rates_at_rest(config, lambda x: rho0 * (1 + eps * np.cos(k * x[:, 0])), device)
+    expected = -0.1 * config.smoothing_length * config.sound_speed * k**2 * eps * rho0 * np.cos(k * x[:, 0])
+    assert np.sum(drho * expected) / np.sum(expected**2) == pytest.approx(1.0, abs=0.01)
+    assert np.abs(drho - expected).max() < 0.04 * np.abs(expected).max()
+
+
+def test_density_diffusion_moves_no_volume_and_none_through_walls(device):
+    """The term is antisymmetric over fluid pairs and leaves walls out: in a walled channel at rest
+    with random densities, sum_i V_i drho_i/dt = 0 to float32 round-off of the sum of |V_i drho_i/dt|,
+    while the rates themselves are far from zero."""
+    from solver import ChannelDomain, FluidConfig, TimeConfig
+
+    config = SimulationConfig(domain=ChannelDomain(width=12 * DX, length=9 * DX, depth=9 * DX), spacing=DX,
+                              fluid=FluidConfig(reference_velocity=1e-2, density_diffusion=0.1),
+                              time=TimeConfig(end_time=1e-3, sample_interval=1e-3))
+    rng = np.random.default_rng(4)
+    sim, _, drho = _rates_at_rest(config, lambda x: 1000.0 * (1 + rng.uniform(-0.01, 0.01, len(x))), device)
+    m = sim.markers
+    fluid = m.kind.numpy() == sph.FLUID
+    volume_rate = m.mass.numpy()[fluid] / m.rho.numpy()[fluid] * drho
+    assert (m.kind.numpy() == sph.WALL).sum() > 0
+    assert np.abs(drho).max() > 1e-3 * 0.1 * config.smoothing_length * config.sound_speed * 1000.0 / DX**2
+    assert abs(volume_rate.sum()) < 1e-5 * np.abs(volume_rate).sum()
