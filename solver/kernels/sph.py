@@ -290,7 +290,8 @@ def fluid_rates(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica:
     epsilon h^2), a Brookshaw Laplacian delta h c_s nabla^2 rho that damps the density (and so
     pressure) noise of weak compressibility. It runs over fluid pairs only, so it is antisymmetric
     and moves no volume through walls or bodies; its regularisation is Eq. 6's epsilon h^2
-    (0.01 h^2 by default, as theirs). The paper has no such term: density_diffusion 0 is its scheme.
+    (0.01 h^2 by default, as theirs). The paper has no such term: density_diffusion 0 is its scheme,
+    and then the pair loop skips the term (a branch uniform across a GPU warp).
 
     Boundary neighbours enter the pressure term with their extrapolated pressure, and the viscous
     term with the no-slip extrapolation described in the module docstring (boundary_omega: the
@@ -337,7 +338,7 @@ def fluid_rates(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica:
                     vij = vij * no_slip_factor(depth_i, surface_depth[j], params)
                 volume_j = pair_div(mj, rhoj)
                 drho += volume_j * wp.dot(ti - record_position(tp), grad)
-                if kind[j] == FLUID:
+                if params.density_diffusion > 0.0 and kind[j] == FLUID:
                     diffusion += volume_j * (rhoj - rhoi) * pair_div(wp.dot(xij, grad), r2 + params.eps_h2)
                 acc += pair_acceleration(xij, r2, grad, rhoi, pi_over_rho2, vij, rhoj, tp[3], mj, params)
     drho_dt[i] = rhoi * drho - 2.0 * params.density_diffusion * diffusion
