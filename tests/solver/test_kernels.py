@@ -95,10 +95,11 @@ def _all_pairs_rates(sim) -> tuple[np.ndarray, np.ndarray]:
     t = v + p.xsph * np.einsum("ij,ijk->ik", m[None, :] / rho_bar * w, v[None, :, :] - v[:, None, :])
     dt_ab = t[:, None, :] - t[None, :, :]
     drho = rho * np.einsum("j,ijk,ijk->i", m / rho, dt_ab, grad)
+    x_dot_grad = np.einsum("ijk,ijk->ij", d, grad)
     fluid_pair = (s["kind"][:, None] == sph.FLUID) & (s["kind"][None, :] == sph.FLUID)
-    brookshaw = fluid_pair * (m / rho)[None, :] * (rho[None, :] - rho[:, None]) * np.einsum("ijk,ijk->ij", d, grad)
+    brookshaw = fluid_pair * (m / rho)[None, :] * (rho[None, :] - rho[:, None]) * x_dot_grad
     drho -= 2 * p.density_diffusion * np.sum(brookshaw / (r**2 + p.eps_h2), axis=1)
-    viscous = m[None, :] * 2 * p.viscosity * np.einsum("ijk,ijk->ij", d, grad) / (rho_bar**2 * (r**2 + p.eps_h2))
+    viscous = m[None, :] * 2 * p.viscosity * x_dot_grad / (rho_bar**2 * (r**2 + p.eps_h2))
     vab = v[:, None, :] - v[None, :, :]
     pressure_term = m[None, :] * (pressure[:, None] / rho[:, None] ** 2 + pressure[None, :] / rho[None, :] ** 2)
     dv = np.einsum("ij,ijk->ik", viscous, vab) - np.einsum("ij,ijk->ik", pressure_term, grad)
@@ -197,7 +198,7 @@ def _rates_at_rest(config: SimulationConfig, rho_of_x, device):
     m.rho.assign(rho.astype(np.float32))
     sim.integrator.sort()
     sim.integrator.evaluate_rates()
-    fluid = m.kind.numpy() == sph.FLUID
+    fluid = m.kind.numpy() == sph.FLUID  # the sort reordered the markers
     return sim, m.x.numpy()[fluid].astype(np.float64), m.drho_dt.numpy()[fluid].astype(np.float64)
 
 
