@@ -237,7 +237,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--gpus", default=None, help="dask: comma-separated GPU ids, one single-threaded worker each")
     run.add_argument("--workers", type=int, default=None, help="dask: CPU-only worker processes to start")
     run.add_argument("--scheduler", default=None, help="dask: address of a running scheduler, e.g. tcp://host:8786")
-    run.add_argument("--retries", type=int, default=2, help="further attempts for a failed run (default 2)")
+    run.add_argument("--retries", type=int, default=2, help="further attempts for a run whose batch failed as a whole (default 2); "
+                     "a run that diverged gets one attempt")
     run.add_argument("--batch-markers", type=int, default=None, metavar="N",
                      help="markers per batch of runs a worker advances together; 0 or 1: one run per batch "
                           f"(default: {GPU_BATCH_MARKERS} on GPUs, else 0)")

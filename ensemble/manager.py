@@ -3,8 +3,10 @@
 Resuming is the normal case: a run whose result.nc exists is done and never recomputed (its
 status is repaired from the result if the previous manager died between the two writes); a run
 left "running" by a manager that died, a pending run, and a failed run are run again. Within one
-``pinch run`` a run gets ``1 + retries`` attempts; ``attempts`` in status.json counts them over
-every ``pinch run``. Runs are submitted in batches (ensemble.batching) of at most
+``pinch run`` a run whose batch failed as a whole gets ``1 + retries`` attempts, and a run that
+diverged gets one (the solver is deterministic, so another attempt would diverge again: its
+samples up to the divergence are kept as diverged.nc instead); ``attempts`` in status.json counts
+them over every ``pinch run``. Runs are submitted in batches (ensemble.batching) of at most
 ``batch_markers`` markers, as many batches in flight as the executor has capacity; a failed run
 goes back into the queue alone and joins a later batch of its key. Results are written by this
 process only (workers return them), under a temporary name then renamed. With a checkpoint
@@ -156,7 +158,7 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
                 if _record(campaign, run, result, store):
                     done += 1
                     computed += 1
-                elif tries[run.id] <= retries:
+                elif tries[run.id] <= retries and not result.diverged:
                     queue.put(run)
                     resumable[number] += not result.diverged
                 else:
@@ -187,6 +189,8 @@ def _record(campaign: Campaign, run: Run, result: TaskResult, store: Store) -> b
         store.write_result(run.id, result.dataset, result_attributes(campaign, run, result.summary))
         status.state, status.error = "done", None
     else:
+        if result.dataset is not None:
+            store.write_diverged(run.id, result.dataset, result_attributes(campaign, run, result.summary))
         status.state, status.error = "failed", result.error
     store.set_status(run.id, status)
     return result.error is None

@@ -31,7 +31,9 @@ def status_table(store: Store, runs: list[dict]) -> str:
         lines.append(f"{entry['id']:<10} {entry['replica']:>7} {s.state:<8} {s.attempts:>5} {_number(s.wall_time, '9.1f')} "
                      f"{_number(s.simulated_time, '9.4g')} {_number(s.steps, '8d')} {device[:24]:<24} {params}")
         if s.error and s.state != "done":
-            failures.append(f"{entry['id']} ({s.state}, {s.attempts} attempts): {s.error}")
+            kept = store.diverged_path(entry["id"])
+            samples = f"; its samples up to then: {kept}" if kept.exists() else ""
+            failures.append(f"{entry['id']} ({s.state}, {s.attempts} attempts): {s.error}{samples}")
     lines.append("totals: " + ", ".join(f"{counts[state]} {state}" for state in STATES))
     lines.extend(checkpoint_lines(store, runs))
     if failures:

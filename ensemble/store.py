@@ -2,7 +2,8 @@
 
 ``<root>/<campaign>/campaign.toml, manifest.json, runs/<id>/config.json, status.json, result.nc``,
 and ``checkpoints/<batch>.npz`` for batches in progress (solver.checkpoint), whose runs' samples so
-far ``pinch collect --in-progress`` writes as ``runs/<id>/interim.nc``.
+far ``pinch collect --in-progress`` writes as ``runs/<id>/interim.nc``; a run that diverged keeps
+its samples up to the divergence as ``runs/<id>/diverged.nc``.
 Every file is written under a temporary name and renamed into place, so a file that exists is
 complete; result.nc exists only for a finished run. Runs are keyed by the hash of their config,
 so the directory keeps every run ever expanded into it and the manifest lists the runs of the
@@ -165,10 +166,20 @@ class Store:
     def interim_path(self, run_id: str) -> Path:
         return self.run_dir(run_id) / "interim.nc"
 
+    def diverged_path(self, run_id: str) -> Path:
+        return self.run_dir(run_id) / "diverged.nc"
+
     def write_result(self, run_id: str, dataset, attrs: dict[str, Any]) -> None:
         """Writes the run's dataset as netCDF4 with ``attrs`` added, under a temporary name then
-        renamed, and deletes its interim.nc (the samples of an unfinished attempt)."""
+        renamed, and deletes its interim.nc and diverged.nc (the samples of earlier attempts)."""
         _write_netcdf(self.result_path(run_id), dataset, attrs)
+        self.interim_path(run_id).unlink(missing_ok=True)
+        self.diverged_path(run_id).unlink(missing_ok=True)
+
+    def write_diverged(self, run_id: str, dataset, attrs: dict[str, Any]) -> None:
+        """Writes the samples of a run that diverged, up to the divergence, as diverged.nc (never
+        collected as a result: the run stays failed), and deletes its interim.nc."""
+        _write_netcdf(self.diverged_path(run_id), dataset, attrs)
         self.interim_path(run_id).unlink(missing_ok=True)
 
     def write_interim(self, run_id: str, dataset, attrs: dict[str, Any]) -> None:

@@ -35,7 +35,8 @@ class Checkpointing:
 class TaskResult:
     """What a worker returns: ``dataset`` (an xarray.Dataset) or ``error``, and the status fields it knows.
 
-    diverged: the error is the run's own (its replica diverged), not one of its whole batch.
+    diverged: the error is the run's own (its replica diverged), not one of its whole batch; then
+    ``dataset`` holds its samples up to the divergence (SimulationDiverged.samples).
     """
 
     run_id: str
@@ -102,7 +103,8 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
         summary = {**shared, "markers": n, "wall_time": wall}
         if isinstance(outcome, SimulationDiverged):
             summary.update(simulated_time=outcome.time, steps=outcome.step)
-            results.append(TaskResult(run_id, error=f"SimulationDiverged: {outcome}", summary=summary, diverged=True))
+            results.append(TaskResult(run_id, dataset=outcome.samples, error=f"SimulationDiverged: {outcome}",
+                                      summary=summary, diverged=True))
         else:
             summary.update(simulated_time=float(outcome.time.values[-1]), steps=int(outcome.attrs["steps"]))
             results.append(TaskResult(run_id, dataset=outcome, summary=summary))

@@ -32,13 +32,19 @@ MAX_SLIP_FACTOR = 4.0
 
 
 class SimulationDiverged(RuntimeError):
-    """A run stopped because its state went wrong; carries the time [s], step and cause."""
+    """A run stopped because its state went wrong; carries the time [s], step and cause.
+
+    samples: where BatchedSimulation.run returns it, the replica's observables up to its last
+    sample before the failure (an xarray.Dataset, attributes as a finished run's plus
+    ``diverged_time`` [s], ``diverged_step`` and ``diverged_cause``), to see what led to it; else None.
+    """
 
     def __init__(self, time: float, step: int, cause: str):
         super().__init__(f"simulation diverged at t = {time:.6g} s (step {step}): {cause}")
         self.time = time
         self.step = step
         self.cause = cause
+        self.samples = None
 
 
 @dataclass(frozen=True)
@@ -302,7 +308,8 @@ class BatchedSimulation:
             checkpoint: str | os.PathLike | None = None, checkpoint_interval: float = 600.0) -> list:
         """Advances every replica to the end time, sampling every ``sample_interval``.
 
-        Returns, per config, its dataset or the SimulationDiverged that stopped it. observer:
+        Returns, per config, its dataset or the SimulationDiverged that stopped it (with its
+        samples up to then as ``samples``). observer:
         called with the simulation at every sample time (after the sample is taken). checkpoint:
         a file to write the whole state to (``save_checkpoint``) at the first health check after
         every ``checkpoint_interval`` seconds of wall time; ``load_checkpoint`` resumes from it.
@@ -331,9 +338,6 @@ class BatchedSimulation:
         rate = self.marker_count * evaluations * self.step_count / wall if wall > 0 else 0.0
         results = []
         for r, config in enumerate(self.configs):
-            if self.failures[r] is not None:
-                results.append(self.failures[r])
-                continue
             attrs = domain_attributes(config)
             attrs.update(
                 config_json=config.to_json(),
@@ -350,7 +354,14 @@ class BatchedSimulation:
                 marker_evaluations_per_second=rate,
                 warp_version=wp.__version__,
             )
-            results.append(self.recorders[r].dataset(attrs))
+            failure = self.failures[r]
+            if failure is None:
+                results.append(self.recorders[r].dataset(attrs))
+                continue
+            attrs.update(steps=failure.step, diverged_time=failure.time, diverged_step=failure.step,
+                         diverged_cause=failure.cause)
+            failure.samples = self.recorders[r].dataset(attrs)
+            results.append(failure)
         return results
 
     # ---------------------------------------------------------------- checkpoints

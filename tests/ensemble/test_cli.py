@@ -91,6 +91,7 @@ def test_status_shows_states_and_the_errors_of_failures(tiny, tmp_path, capsys):
     assert " failed " in lines[3] and "base.time.fixed_time_step=0.05" in lines[3]
     assert "totals: 0 pending, 0 running, 1 done, 1 failed" in by_file
     assert "(failed, 1 attempts): SimulationDiverged: simulation diverged at t = 0.1 s (step 2): CFL violated" in by_file
+    assert by_file.rstrip().endswith("diverged.nc") and "its samples up to then: " in by_file
 
 
 def test_estimate_counts_the_markers_and_steps_a_run_takes(tiny):

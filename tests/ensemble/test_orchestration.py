@@ -223,21 +223,29 @@ base.time.fixed_time_step = [3.0e-3, 0.05]
 """
 
 
-def test_a_diverging_run_fails_after_the_retry_limit_and_the_rest_finish(tiny, tmp_path):
+def test_a_diverging_run_is_not_retried_keeps_its_samples_and_the_rest_finish(tiny, tmp_path):
+    """A run that diverges would diverge again (the solver is deterministic): one attempt per
+    ``pinch run`` whatever --retries says, and its samples up to then in diverged.nc."""
     path = tiny(replicas=2, end_time=0.2, sample_interval=0.1, extra=DIVERGING)
     outcome, store, runs = run(path, tmp_path, lambda: LocalExecutor(device="cpu"), retries=1)
     assert (outcome.done, outcome.failed) == (2, 2)
     for r in runs:
         s = store.status(r.id)
         if r.parameters["base.time.fixed_time_step"] == 0.05:
-            assert (s.state, s.attempts) == ("failed", 2)
+            assert (s.state, s.attempts) == ("failed", 1)
             assert s.error.startswith("SimulationDiverged: simulation diverged at t = 0.1 s (step 2): CFL violated")
             assert s.steps == 2 and not store.has_result(r.id)
+            with xr.open_dataset(store.diverged_path(r.id), engine="netcdf4") as ds:
+                assert ds.time.values.tolist() == [0.0]  # the failure came at the health check before t = 0.1
+                assert (ds.attrs["run_id"], ds.attrs["diverged_step"], ds.attrs["steps"]) == (r.id, 2, 2)
+                assert ds.attrs["diverged_time"] == pytest.approx(0.1)
+                assert ds.attrs["diverged_cause"].startswith("CFL violated")
         else:
             assert (s.state, s.attempts, s.error) == ("done", 1, None)
+            assert not store.diverged_path(r.id).exists()
     outcome, store, runs = run(path, tmp_path, lambda: LocalExecutor(device="cpu"), retries=0)
-    assert (outcome.done, outcome.failed, outcome.computed) == (2, 2, 0)  # failed runs are retried, done ones kept
-    assert sorted(store.status(r.id).attempts for r in runs) == [1, 1, 3, 3]
+    assert (outcome.done, outcome.failed, outcome.computed) == (2, 2, 0)  # failed runs are run again, done ones kept
+    assert sorted(store.status(r.id).attempts for r in runs) == [1, 1, 2, 2]
 
 
 LIGHT_SPHERES = """
@@ -272,7 +280,8 @@ base.body.density_ratio = [1.0, 1.0e-3]
 
 def test_a_replica_that_diverges_fails_alone_and_its_batch_mates_finish(tmp_path):
     """A sphere 1000 times lighter than the fluid blows up in its first steps; the sweep changes only the
-    bodies, so all four runs share the first batch, and the two light ones retry together."""
+    bodies, so all four runs share one batch, and the two light ones fail in it, keeping their
+    samples, without a retry."""
     path = tmp_path / "light.toml"
     path.write_text(LIGHT_SPHERES)
     outcome, store, runs = run(path, tmp_path, lambda: LocalExecutor(device="cpu"), retries=1, batch_markers=10**6)
@@ -283,9 +292,11 @@ def test_a_replica_that_diverges_fails_alone_and_its_batch_mates_finish(tmp_path
             assert (s.state, s.attempts, s.error, s.batch_size) == ("done", 1, None, 4)
             assert store.has_result(r.id) and s.simulated_time == 0.01
         else:
-            assert (s.state, s.attempts, s.batch_size) == ("failed", 2, 2)
+            assert (s.state, s.attempts, s.batch_size) == ("failed", 1, 4)
             assert s.error.startswith("SimulationDiverged: simulation diverged at t = ")
             assert 0 < s.steps and 0 < s.simulated_time < 0.01 and not store.has_result(r.id)
+            with xr.open_dataset(store.diverged_path(r.id), engine="netcdf4") as ds:
+                assert ds.attrs["diverged_step"] == s.steps and ds.time.values[-1] < s.simulated_time
 
 
 def test_a_killed_worker_fails_the_attempt_of_its_batch_and_the_retry_succeeds(tiny, tmp_path, monkeypatch):

@@ -40,6 +40,17 @@ def test_result_is_netcdf4_with_attributes_made_storable(tmp_path):
     assert netcdf_attrs({"a": False, "b": None, "c": "x"}) == {"a": 0, "c": "x"}
 
 
+def test_the_samples_of_a_diverged_attempt_go_when_a_later_one_finishes(tmp_path):
+    store = Store(tmp_path)
+    store.run_dir("r1").mkdir(parents=True)
+    ds = xr.Dataset({"kinetic_energy": ("time", np.arange(2.0))}, coords={"time": np.arange(2.0)})
+    store.write_interim("r1", ds, {})
+    store.write_diverged("r1", ds, {"diverged_step": 7})
+    assert store.diverged_path("r1").is_file() and not store.interim_path("r1").exists() and not store.has_result("r1")
+    store.write_result("r1", ds, {})
+    assert store.has_result("r1") and not store.diverged_path("r1").exists()
+
+
 def test_temporaries_of_a_killed_writer_are_removed(tmp_path):
     store = Store(tmp_path)
     store.run_dir("r").mkdir(parents=True)

@@ -46,8 +46,9 @@ def test_replicas_match_their_runs_alone_bitwise(device):
 
 
 def test_a_failing_replica_fails_alone(device):
-    """Replica 1's sphere is pushed through the wall: it fails with the cause, time and step; the
-    others finish with exactly the results they have alone."""
+    """Replica 1's sphere is pushed through the wall: it fails with the cause, time and step, and
+    its samples up to then (the one at t = 0); the others finish with exactly the results they
+    have alone."""
     configs = [channel([sphere(5, 6)], control_interval=1), channel([sphere(5, 6)], control_interval=1),
                channel([], control_interval=1)]
     batch = BatchedSimulation(configs, device=device)
@@ -57,6 +58,9 @@ def test_a_failing_replica_fails_alone(device):
     results = batch.run()
     assert isinstance(results[1], SimulationDiverged)
     assert "crossed a wall" in results[1].cause and results[1].step == 1
+    samples = results[1].samples
+    assert samples.time.values.tolist() == [0.0] and samples.attrs["diverged_step"] == 1
+    assert samples.attrs["diverged_cause"] == results[1].cause and samples.attrs["steps"] == 1
     for k in (0, 2):
         assert_same_run(results[k], Simulation(configs[k], device=device).run())
 
