@@ -160,7 +160,7 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
                     computed += 1
                 elif tries[run.id] <= retries and not result.diverged:
                     queue.put(run)
-                    resumable[number] += not result.diverged
+                    resumable[number] += 1
                 else:
                     failed += 1
                 batches_left[number] -= 1
