@@ -25,8 +25,9 @@ from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from solver.config import BoxDomain, ChannelDomain, SimulationConfig  # noqa: E402
+from solver.config import SimulationConfig, periodic_lengths  # noqa: E402
 from solver.dimensionless import convective_time  # noqa: E402
+from solver.geometry import FLUID  # noqa: E402
 from solver.simulation import Simulation  # noqa: E402
 
 #: A box length along the walled axes far larger than any domain [m], so that no pair wraps there.
@@ -42,12 +43,7 @@ def nearest_fluid_distances(x: np.ndarray, box: np.ndarray) -> np.ndarray:
 
 def periodic_box(config: SimulationConfig) -> np.ndarray:
     """The box a k-d tree wraps in [m]: the periodic lengths, and along a walled axis a length no pair reaches across."""
-    d = config.domain
-    if isinstance(d, BoxDomain):
-        return np.array(d.size, dtype=float)
-    if isinstance(d, ChannelDomain):
-        return np.array([d.length, UNWRAPPED, d.depth])
-    return np.array([d.length, UNWRAPPED, UNWRAPPED])
+    return np.array([UNWRAPPED if length is None else length for length in periodic_lengths(config.domain)])
 
 
 def spacing_summary(distances: np.ndarray) -> str:
@@ -68,7 +64,7 @@ def main(argv: list[str] | None = None) -> None:
 
     def report() -> None:
         state = sim.markers.to_numpy()
-        fluid = state["x"][state["kind"] == 0, :3].astype(np.float64)
+        fluid = state["x"][state["kind"] == FLUID, :3].astype(np.float64)
         distances = nearest_fluid_distances(fluid, box) / config.spacing
         print(f"t* = {sim.time / unit:6.2f}  step {sim.step_count:6d}  {spacing_summary(distances)}", flush=True)
 

@@ -540,8 +540,8 @@ def _validate_body_fits(c: SimulationConfig, k: int, b: BodyConfig) -> None:
 
     d, path = c.domain, f"bodies[{k}]"
     ext = [shapes.half_extent(b.shape, b.radii, b.orientation, e) for e in np.eye(3)]
-    periodic_lengths = _periodic_lengths(d)
-    for axis, length in enumerate(periodic_lengths):
+    lengths_by_axis = periodic_lengths(d)
+    for axis, length in enumerate(lengths_by_axis):
         if length is None or (b.shape == "cylinder" and axis == 2):
             continue
         if not 0.0 <= b.position[axis] < length:
@@ -561,7 +561,7 @@ def _validate_body_fits(c: SimulationConfig, k: int, b: BodyConfig) -> None:
                             f"{coord + ext[axis]:.4g} m, walls at 0 and {d.width:g} m", b.position)
 
 
-def _periodic_lengths(d) -> list[float | None]:
+def periodic_lengths(d) -> list[float | None]:
     """Periodic extent of each axis, None where walls bound it."""
     if isinstance(d, BoxDomain):
         return list(d.size)
@@ -577,7 +577,7 @@ def _validate_body_overlaps(c: SimulationConfig) -> None:
     bodies = c.bodies
     if len(bodies) < 2:
         return
-    lengths = np.array([0.0 if length is None else length for length in _periodic_lengths(c.domain)])
+    lengths = np.array([0.0 if length is None else length for length in periodic_lengths(c.domain)])
     centres = np.array([b.position for b in bodies], dtype=float)
     reach = np.array([shapes.bounding_radius(b.shape, b.radii) for b in bodies])
     planar = np.array([b.shape == "cylinder" for b in bodies])
