@@ -3,8 +3,9 @@
 The store layout and the run datasets are those of docs/data-format.md. Runs with different body
 counts, profile bins or sample times are padded with NaN to the largest body count, the largest
 profile-bin count and the union of sample times. A run is collected when its status is "done" and
-its result.nc exists, and on request a run in progress from its interim.nc (its samples up to its
-batch's last checkpoint); the others are listed in the dataset's attributes.
+its result.nc exists, on request a run in progress from its interim.nc (its samples up to its
+batch's last checkpoint), and on request a run that diverged from its diverged.nc (its samples up to
+the divergence, flagged and still listed as failed); the others are listed in the dataset's attributes.
 """
 
 from __future__ import annotations
@@ -80,6 +81,7 @@ def run_states(campaign_dir, manifest: dict) -> dict[str, dict]:
         status = _read_json(status_path) if status_path.is_file() else {"state": "missing"}
         status["has_result"] = (run_dir / "result.nc").is_file()
         status["has_interim"] = (run_dir / "interim.nc").is_file()
+        status["has_diverged"] = (run_dir / "diverged.nc").is_file()
         states[run["id"]] = status
     return states
 
@@ -187,18 +189,21 @@ def _seeds(values: list) -> np.ndarray:
     return np.array([str(v) for v in values], dtype=object)
 
 
-def collect(campaign_dir, *, lazy: bool | None = None, in_progress: bool = False) -> xr.Dataset:
+def collect(campaign_dir, *, lazy: bool | None = None, in_progress: bool = False, diverged: bool = False) -> xr.Dataset:
     """One dataset of the campaign's finished runs, dims (run, body, time), run parameters as coordinates.
 
     ``lazy``: open the results through dask (files stay open) instead of loading them; ``None``
     chooses lazy when the results add up to more than ``LAZY_ABOVE_BYTES``. ``in_progress``: also
     collect the runs not yet done that have an interim.nc (``pinch collect --in-progress`` writes
-    them from the checkpoints), with their samples so far. Coordinates along ``run``: ``run_id``,
+    them from the checkpoints), with their samples so far. ``diverged``: also collect the failed runs
+    that left a diverged.nc (solver.simulation writes it when a run diverges), with their samples up
+    to the divergence; they stay listed as failed, with their errors. Coordinates along ``run``: ``run_id``,
     ``replica``, ``seed``, every manifest parameter (named by its dotted key), the runs' physical
     attributes (radius or width, length, density, viscosity, mean_velocity, reynolds_number).
     Provenance from status.json (wall_time, device, ...; for a run in progress its stepping time
-    and last sample time so far), ``body_count`` and ``in_progress`` (1 for a run in progress) are
-    run-wise variables. Attributes list the failed, missing and in-progress runs.
+    and last sample time so far), ``body_count``, ``in_progress`` (1 for a run in progress) and
+    ``diverged`` (1 for a run collected up to its divergence) are run-wise variables. Attributes list
+    the failed, missing, in-progress and diverged runs.
     """
     campaign_dir = Path(campaign_dir)
     manifest = read_manifest(campaign_dir)
@@ -207,7 +212,10 @@ def collect(campaign_dir, *, lazy: bool | None = None, in_progress: bool = False
                 if states[run["id"]].get("state") == "done" and states[run["id"]]["has_result"]}
     going = {run["id"] for run in manifest["runs"]
              if in_progress and run["id"] not in finished and states[run["id"]]["has_interim"]}
-    done = [run for run in manifest["runs"] if run["id"] in finished or run["id"] in going]
+    broken = {run["id"] for run in manifest["runs"]
+              if diverged and states[run["id"]].get("state") == "failed" and states[run["id"]]["has_diverged"]
+              and run["id"] not in going}
+    done = [run for run in manifest["runs"] if run["id"] in finished or run["id"] in going or run["id"] in broken]
     failed = [run["id"] for run in manifest["runs"]
               if states[run["id"]].get("state") == "failed" and run["id"] not in going]
     missing = [run["id"] for run in manifest["runs"]
@@ -215,8 +223,10 @@ def collect(campaign_dir, *, lazy: bool | None = None, in_progress: bool = False
     if not done:
         raise ValueError(f"{campaign_dir}: no finished runs to collect ({len(failed)} failed, {len(missing)} not "
                          "finished, of " f"{len(manifest['runs'])}); run the campaign first"
-                         + ("" if in_progress else ", or collect the runs in progress (in_progress=True)"))
-    paths = {run["id"]: campaign_dir / "runs" / run["id"] / ("interim.nc" if run["id"] in going else "result.nc")
+                         + ("" if in_progress else ", or collect the runs in progress (in_progress=True)")
+                         + ("" if diverged else ", or the runs that diverged (diverged=True)"))
+    paths = {run["id"]: campaign_dir / "runs" / run["id"] / ("interim.nc" if run["id"] in going else
+                                                             "diverged.nc" if run["id"] in broken else "result.nc")
              for run in done}
     if lazy is None:
         lazy = sum(os.path.getsize(p) for p in paths.values()) > LAZY_ABOVE_BYTES
@@ -264,6 +274,9 @@ def collect(campaign_dir, *, lazy: bool | None = None, in_progress: bool = False
     variables["in_progress"] = ("run", np.array([int(run["id"] in going) for run in done]),
                                 {"long_name": "1 for a run still in progress (its samples so far, from interim.nc)",
                                  "units": "1"})
+    variables["diverged"] = ("run", np.array([int(run["id"] in broken) for run in done]),
+                             {"long_name": "1 for a run that diverged (its samples up to then, from diverged.nc)",
+                              "units": "1"})
     variables["config_json"] = _column([runs[run["id"]].attrs.get("config_json") for run in done],
                                        "the run's SimulationConfig as JSON")
     collection = collection.assign(variables)
@@ -290,6 +303,8 @@ def collect(campaign_dir, *, lazy: bool | None = None, in_progress: bool = False
         "failed_runs": " ".join(failed),
         "missing_runs": " ".join(missing),
         "in_progress_runs": " ".join(run["id"] for run in done if run["id"] in going),
+        "runs_diverged": len(broken),
+        "diverged_runs": " ".join(run["id"] for run in done if run["id"] in broken),
         "run_errors_json": json.dumps({rid: states[rid].get("error") for rid in failed}, sort_keys=True),
     }
     if lateral_variable:

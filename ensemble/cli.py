@@ -182,7 +182,7 @@ def _collect(args: argparse.Namespace) -> int:
 
     directory = _campaign_directory(args)
     _refresh_interim(directory, args.in_progress)
-    dataset = collect(directory, in_progress=args.in_progress)
+    dataset = collect(directory, in_progress=args.in_progress, diverged=args.diverged)
     out = write_collection(dataset, args.output or directory / "collection.nc")
     print(f"{directory.name}: {dataset.sizes.get('run', 0)} runs collected into {out}")
     return 0
@@ -194,7 +194,7 @@ def _report(args: argparse.Namespace) -> int:
     directory = _campaign_directory(args)
     _refresh_interim(directory, args.in_progress)
     html = build_report(directory, args.output or directory / "report", references=args.reference,
-                        in_progress=args.in_progress)
+                        in_progress=args.in_progress, diverged=args.diverged)
     print(f"{directory.name}: report {html} (figures and metrics.json beside it)")
     return 0
 
@@ -223,6 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
     def in_progress_argument(p: argparse.ArgumentParser) -> None:
         p.add_argument("--in-progress", action="store_true",
                        help="also take the runs not yet done, with their samples up to their batch's last checkpoint")
+        p.add_argument("--diverged", action="store_true",
+                       help="also take the runs that diverged, with their samples up to the divergence (diverged.nc)")
 
     def root_argument(p: argparse.ArgumentParser) -> None:
         p.add_argument("--root", default=_root_default(),

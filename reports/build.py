@@ -25,7 +25,8 @@ def default_references(domain_kind: str) -> list[str]:
     return names
 
 
-def build_report(campaign_dir, out_dir, *, references=None, in_progress: bool = False) -> Path:
+def build_report(campaign_dir, out_dir, *, references=None, in_progress: bool = False,
+                 diverged: bool = False) -> Path:
     """Analyse a campaign and write ``out_dir``/report.html, ``out_dir``/figures/*.png, ``out_dir``/metrics.json
     and ``out_dir``/data/, the run data it was built from (``keep_run_data``; ``pinch report
     OUT_DIR/data -o OUT_DIR`` rebuilds the report from it).
@@ -34,12 +35,13 @@ def build_report(campaign_dir, out_dir, *, references=None, in_progress: bool = 
     defaults where absent. ``references`` (names of shipped data sets or paths to CSVs in the schema of
     docs/reference-data.md) are compared besides those the campaign names; with neither, the shipped
     sets for the campaign's domain are used (none for a campaign without bodies). ``in_progress``:
-    the runs in progress enter with their samples so far (``analysis.collect``), named in a note.
+    the runs in progress enter with their samples so far (``analysis.collect``), named in a note;
+    ``diverged``: so do the runs that diverged, with their samples up to the divergence.
     Returns the path of report.html.
     """
     campaign_dir, out_dir = Path(campaign_dir), Path(out_dir)
     settings = settings_from_table(read_manifest(campaign_dir).get("analysis"))
-    collection = collect(campaign_dir, in_progress=in_progress)
+    collection = collect(campaign_dir, in_progress=in_progress, diverged=diverged)
     names = list(settings.reference) + [str(r) for r in references or []]
     if not names and has_bodies(collection):
         names = default_references(collection.attrs["domain_kind"])

@@ -296,6 +296,9 @@ def _provenance_section(metrics: dict) -> str:
     if p.get("in_progress_runs"):
         parts.append(f'<p class="muted">In progress (samples to their last checkpoint): '
                      f'{html.escape(", ".join(p["in_progress_runs"]))}</p>')
+    if p.get("diverged_runs"):
+        parts.append(f'<p class="muted">Diverged, collected up to the divergence (their errors above): '
+                     f'{html.escape(", ".join(p["diverged_runs"]))}</p>')
     if p["missing_runs"]:
         parts.append(f'<p class="muted">Not finished: {html.escape(", ".join(p["missing_runs"]))}</p>')
     return "".join(parts)

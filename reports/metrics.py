@@ -244,20 +244,25 @@ def _compare(results: Results) -> dict:
 
 
 def progress_notes(collection: xr.Dataset) -> list[str]:
-    """A note naming the runs still in progress and how far each had come (t*, of its end), since
-    every number of the report then describes their trajectories so far; none when all are done."""
-    if "in_progress" not in collection or not int(collection["in_progress"].sum()):
-        return []
-    going = collection.isel(run=np.flatnonzero(collection["in_progress"].values))
-    ends = np.array([json.loads(str(c))["time"]["end_time"] for c in going["config_json"].values])
-    reached, label = going["simulated_time"].values, "t [s]"
-    if dimensionless.domain_kind(going) != "box":
-        per_second = (dimensionless.physical(going, "mean_velocity") / dimensionless.reynolds_length(going)).values
-        reached, ends, label = reached * per_second, ends * per_second, "t*"
-    runs = ", ".join(f"{rid} to {label} = {t:.3g} of {end:.3g}"
-                     for rid, t, end in zip(going["run_id"].values, reached, ends))
-    return [f"runs still in progress, collected to their last checkpoint: {runs}; their positions, stable "
-            "positions and distributions are those of the trajectories so far"]
+    """A note naming the runs still in progress, and one naming the runs that diverged, with how far
+    each had come (t*, of its end), since every number of the report then describes their
+    trajectories so far; none when all are done."""
+    notes = []
+    for flag, what in (("in_progress", "runs still in progress, collected to their last checkpoint"),
+                       ("diverged", "runs that diverged, collected up to the divergence")):
+        if flag not in collection or not int(collection[flag].sum()):
+            continue
+        part = collection.isel(run=np.flatnonzero(collection[flag].values))
+        ends = np.array([json.loads(str(c))["time"]["end_time"] for c in part["config_json"].values])
+        reached, label = part["simulated_time"].values, "t [s]"
+        if dimensionless.domain_kind(part) != "box":
+            per_second = (dimensionless.physical(part, "mean_velocity") / dimensionless.reynolds_length(part)).values
+            reached, ends, label = reached * per_second, ends * per_second, "t*"
+        runs = ", ".join(f"{rid} to {label} = {t:.3g} of {end:.3g}"
+                         for rid, t, end in zip(part["run_id"].values, reached, ends))
+        notes.append(f"{what}: {runs}; their positions, stable positions and distributions are those of the "
+                     "trajectories so far")
+    return notes
 
 
 def analyse(collection: xr.Dataset, settings: AnalysisSettings, references: list[Reference]) -> Results:

@@ -18,7 +18,7 @@ from analysis.collect import read_manifest, run_states
 
 #: What of a run store a report keeps beside it (``data/``): enough for ``collect`` and ``provenance``, no checkpoints.
 KEPT_CAMPAIGN_FILES = ("campaign.toml", "manifest.json")
-KEPT_RUN_FILES = ("config.json", "status.json", "result.nc", "interim.nc")
+KEPT_RUN_FILES = ("config.json", "status.json", "result.nc", "interim.nc", "diverged.nc")
 REPORT_PACKAGES = ("pinch-sph", "numpy", "scipy", "pandas", "xarray", "matplotlib", "netCDF4", "dask")
 
 
@@ -64,6 +64,8 @@ def provenance(campaign_dir, collection: xr.Dataset) -> dict:
         "missing_runs": collection.attrs["missing_runs"].split(),
         "runs_in_progress": int(collection.attrs.get("runs_in_progress", 0)),
         "in_progress_runs": collection.attrs.get("in_progress_runs", "").split(),
+        "runs_diverged": int(collection.attrs.get("runs_diverged", 0)),
+        "diverged_runs": collection.attrs.get("diverged_runs", "").split(),
         "devices": dict(Counter(str(states[rid].get("device_name", "unknown")) for rid in done)),
         "hosts": dict(Counter(str(states[rid].get("host", "unknown")) for rid in done)),
         "gpu_hours": hours["gpu"],

@@ -154,7 +154,8 @@ def held_run(times, positions, lift, *, motion="lateral_held", domain="pipe", sh
 
 
 def write_campaign(root, runs: list[dict], *, name="synthetic", parameters=(), analysis=None) -> Path:
-    """A campaign store: ``runs`` items hold ``dataset`` (or None), ``parameters``, ``state`` (default "done"), ``error``.
+    """A campaign store: ``runs`` items hold ``dataset`` (or None), ``parameters``, ``state`` (default "done"), ``error``,
+    and ``diverged``: the samples a run that diverged left in its diverged.nc (or None).
 
     Returns the campaign directory ``root/name``.
     """
@@ -180,6 +181,8 @@ def write_campaign(root, runs: list[dict], *, name="synthetic", parameters=(), a
             (run_dir / "status.json").write_text(json.dumps(status))
         if run.get("dataset") is not None:
             run["dataset"].to_netcdf(run_dir / "result.nc", engine="netcdf4")
+        if run.get("diverged") is not None:
+            run["diverged"].to_netcdf(run_dir / "diverged.nc", engine="netcdf4")
     manifest = {"campaign": name, "description": "synthetic test campaign", "scale": "ci", "seed": 2014,
                 "parameters": list(parameters), "analysis": analysis or {}, "runs": manifest_runs}
     (campaign / "manifest.json").write_text(json.dumps(manifest, indent=1))

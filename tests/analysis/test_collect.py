@@ -89,3 +89,23 @@ def test_analysis_reads_a_reopened_or_lazy_collection_alike(campaign, tmp_path):
     xr.testing.assert_allclose(radial_distribution(lazy, **options)["density"], expected["density"])
     assert equilibrium(lazy, resamples=200).annuli[0].position == pytest.approx(
         equilibrium(eager, resamples=200).annuli[0].position)
+
+
+def test_runs_that_diverged_enter_only_on_request_flagged_and_still_failed(tmp_path):
+    times = np.linspace(0.0, 4.0, 9)
+    lateral, travel = migrating(times, np.array([0.3]), 0.6, 1.0, mean_velocity())
+    early = times[:5]
+    broken = run_dataset(early, lateral[:5], travel[:5], seed=7)
+    store = write_campaign(tmp_path, [{"dataset": run_dataset(times, lateral, travel, seed=1)},
+                                      {"dataset": None, "diverged": broken, "state": "failed",
+                                       "error": "SimulationDiverged: non-finite density at step 40"}])
+    ids = [r["id"] for r in json.loads((store / "manifest.json").read_text())["runs"]]
+    assert list(collect(store)["run_id"].values) == ids[:1]
+    ds = collect(store, diverged=True)
+    assert list(ds["run_id"].values) == ids
+    assert list(ds["diverged"].values) == [0, 1]
+    assert ds.attrs["diverged_runs"] == ids[1] and ds.attrs["runs_diverged"] == 1
+    assert ds.attrs["failed_runs"] == ids[1]
+    assert "step 40" in json.loads(ds.attrs["run_errors_json"])[ids[1]]
+    samples = ds["body_radial_position"].sel(run=ds["run_id"] == ids[1]).squeeze()
+    assert np.isfinite(samples.values[:5]).all() and np.isnan(samples.values[5:]).all()

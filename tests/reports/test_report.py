@@ -10,6 +10,8 @@ import pytest
 from reports import build_report
 from reports.html import number
 
+from tests.analysis.synthetic import mean_velocity, migrating, run_dataset, write_campaign
+
 from .campaigns import channel, fluid_only, held, pipe_sweep
 
 
@@ -247,3 +249,27 @@ def test_flow_rate_ratio_is_the_sampled_bulk_velocity_where_the_run_has_one(tmp_
     assert first["drive_ratio"] == pytest.approx(1.6)
     assert second["flow_rate_ratio"] == pytest.approx(0.9)
     assert np.isnan(second["drive_ratio"])
+
+
+def test_a_run_that_diverged_enters_on_request_with_a_note_and_its_error(tmp_path):
+    times = np.linspace(0.0, 4.0, 17)
+    V = mean_velocity()
+    lateral, travel = migrating(times, np.array([0.8]), 0.6, 1.0, V)
+    broken = run_dataset(times[:9], lateral[:9], travel[:9], seed=2)
+    broken.attrs["config_json"] = json.dumps({"time": {"end_time": float(times[-1])}})
+    runs = [{"dataset": run_dataset(times, lateral, travel, seed=1)},
+            {"dataset": None, "diverged": broken, "state": "failed",
+             "error": "SimulationDiverged: simulation diverged at t = 2 s (step 900): non-finite density"}]
+    store = write_campaign(tmp_path, runs, name="diverging", analysis={"resamples": 200})
+    plain = json.loads((build_report(store, tmp_path / "plain").parent / "metrics.json").read_text())
+    assert plain["provenance"]["runs_collected"] == 1 and not plain["provenance"]["diverged_runs"]
+    out = tmp_path / "with"
+    page = build_report(store, out, diverged=True).read_text()
+    metrics = json.loads((out / "metrics.json").read_text())
+    broken_id = json.loads((store / "manifest.json").read_text())["runs"][1]["id"]
+    p = metrics["provenance"]
+    assert (p["runs_collected"], p["runs_failed"], p["diverged_runs"]) == (2, 1, [broken_id])
+    assert any(note.startswith(f"runs that diverged, collected up to the divergence: {broken_id} to t*")
+               for note in metrics["notes"])
+    assert "step 900" in page and "Diverged, collected up to the divergence" in page
+    assert (out / "data" / "runs" / broken_id / "diverged.nc").is_file()
