@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import xarray as xr
 
@@ -66,11 +68,26 @@ def mean_pressure(config: SimulationConfig, mass: np.ndarray, rho: np.ndarray) -
     return float(np.sum(volume * pressure) / np.sum(volume) + f.background_pressure)
 
 
+#: Nearest-neighbour distance below which a fluid marker counts as paired [marker spacings dx]:
+#: on the initial lattice every marker's nearest neighbour is 1 dx away.
+PAIRED_SPACING = 0.5
+
+
+def pairing(nearest_spacing: np.ndarray) -> tuple[float, float]:
+    """The fraction of fluid markers nearer than PAIRED_SPACING to another [1], and the smallest
+    such distance [dx], from each fluid marker's nearest fluid-neighbour distance [dx]
+    (solver.kernels.spacing); NaN for no markers."""
+    if nearest_spacing.size == 0:
+        return math.nan, math.nan
+    return float(np.mean(nearest_spacing < PAIRED_SPACING)), float(np.min(nearest_spacing))
+
+
 class Recorder:
     """Accumulates samples of the fluid and builds the run's dataset.
 
     Each sample: time, step, time step, kinetic energy, max |rho/rho0 - 1|, the fluid's mean
-    pressure (Eq. 7 from its density, volume-weighted), the bulk velocity and
+    pressure (Eq. 7 from its density, volume-weighted), the fraction of fluid markers paired and
+    the nearest fluid pair's distance (``pairing``; state["nearest_spacing"] [m]), the bulk velocity and
     driving acceleration (solver.driving) and the mean x-velocity of the fluid in bins across the
     channel or pipe, with the analytical laminar profile at the bin centres where one exists
     (start-up from rest, or the steady profile for a steady start).
@@ -95,11 +112,13 @@ class Recorder:
         sums = np.bincount(which[inside], weights=v[inside, 0], minlength=len(self.centres))
         with np.errstate(invalid="ignore", divide="ignore"):
             profile = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+        paired, nearest = pairing(state["nearest_spacing"][fluid] / self.config.spacing)
         self.rows.append(dict(
             time=time, step=step, time_step=time_step,
             kinetic_energy=float(0.5 * np.sum(m * np.sum(v.astype(np.float64) ** 2, axis=1))),
             max_density_deviation=float(np.max(np.abs(rho / self.config.fluid.density - 1.0))),
             mean_pressure=mean_pressure(self.config, m, rho),
+            paired_fraction=paired, nearest_fluid_spacing=nearest,
             bulk_velocity=float(bulk_velocity), drive_acceleration=float(drive_acceleration),
             velocity_profile=profile,
             bodies=bodies,
@@ -108,7 +127,7 @@ class Recorder:
     #: Scalar series of a sample, as ``to_arrays`` stores them.
     SERIES = ("time", "step", "time_step", "kinetic_energy", "max_density_deviation")
     #: Series that checkpoints written before them lack (NaN for those samples).
-    LATER_SERIES = ("bulk_velocity", "drive_acceleration", "mean_pressure")
+    LATER_SERIES = ("bulk_velocity", "drive_acceleration", "mean_pressure", "paired_fraction", "nearest_fluid_spacing")
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The samples so far as arrays with the sample along axis 0 ("bodies.KEY" for body data), for a checkpoint."""
@@ -162,6 +181,11 @@ class Recorder:
             "max_density_deviation": series("max_density_deviation", "1", "max |rho/rho0 - 1| over fluid markers"),
             "mean_pressure": series("mean_pressure", "Pa", "mean pressure of the fluid, Eq. 7 from each marker's "
                                                            "density, weighted by its volume m / rho"),
+            "paired_fraction": series("paired_fraction", "1", "fraction of fluid markers whose nearest fluid "
+                                                              f"neighbour is nearer than {PAIRED_SPACING} dx (the "
+                                                              "pairing instability; 0 on the initial lattice)"),
+            "nearest_fluid_spacing": series("nearest_fluid_spacing", "1", "distance of the nearest two fluid "
+                                                                          "markers, in marker spacings dx"),
             "bulk_velocity": series("bulk_velocity", "m s-1", "mean x-velocity of fluid and bodies, weighted by "
                                                               "the fluid's mass and the fluid mass each body displaces "
                                                               "(the flow rate over the cross-section)"),

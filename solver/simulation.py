@@ -21,9 +21,9 @@ from .bodies import CHECKPOINT_STATE, BodySystem, wall_geometry
 from .driving import CHECKPOINT_STATE as DRIVING_STATE
 from .driving import Driving, bulk_velocity
 from .integrator import EVALUATIONS_PER_STEP, SCHEMES, VISCOUS_STABILITY
-from .kernels import sph
+from .kernels import spacing, sph
 from .neighbours import DEFAULT_REACH, CellList
-from .observe import Recorder, lateral_position
+from .observe import PAIRED_SPACING, Recorder, lateral_position
 from .state import CHECKPOINT_FIELDS, DeviceMarkers
 
 
@@ -245,6 +245,16 @@ class BatchedSimulation:
         if self.config.time.fixed_time_step is None:
             self.dt = self.limits.stable
 
+    def _pairing_note(self, r: int) -> str:
+        """How far replica r's fluid had paired at its last sample (observe.pairing), for a cause."""
+        rows = self.recorders[r].rows
+        if not rows or not np.isfinite(rows[-1]["paired_fraction"]):
+            return ""
+        last = rows[-1]
+        return (f"; at the last sample (t = {last['time']:.6g} s) {100 * last['paired_fraction']:.1f}% of the fluid "
+                f"markers had a fluid neighbour nearer than {PAIRED_SPACING:g} dx and the nearest two were "
+                f"{last['nearest_fluid_spacing']:.3f} dx apart (README, \"Marker pairing\")")
+
     def _replica_fault(self, r: int, stats: np.ndarray, bodies_through, body_state) -> str | None:
         """What is wrong with replica r, or None."""
         h = self.config.health
@@ -260,7 +270,7 @@ class BatchedSimulation:
             if pair:
                 return f"bodies {pair[0] - own.start} and {pair[1] - own.start} overlap"
         if non_finite:
-            return "non-finite position, velocity, acceleration or density (NaN or inf)"
+            return "non-finite position, velocity, acceleration or density (NaN or inf)" + self._pairing_note(r)
         if escaped:
             return "a fluid marker left the domain through a wall"
         if max_dev > h.max_density_deviation:
@@ -280,8 +290,28 @@ class BatchedSimulation:
             times.append(t_cfg.end_time)
         return times
 
+    def _nearest_fluid_spacing(self) -> np.ndarray:
+        """Each marker's distance to its nearest fluid marker [m] (kernels.spacing), in the initial
+        marker order as ``to_numpy`` gives the state; the kernel support where none is nearer.
+
+        The markers are binned first, so that the grid holds them at the first sample and after a
+        restart too; the next step's sort of the same positions then leaves them as they are, so
+        the run goes on as it would have.
+        """
+        m = self.markers
+        self.integrator.sort()
+        nearest = m.scratch[wp.float32]
+        wp.launch(spacing.nearest_fluid_spacing, dim=m.count,
+                  inputs=[self.cells.grid, m.position_mass, m.replica, m.kind, self.config.kernel_support, nearest],
+                  device=self.device)
+        ids = m.marker_id.numpy()
+        ordered = np.empty(m.count, dtype=np.float32)
+        ordered[ids] = nearest.numpy()
+        return ordered
+
     def _sample(self) -> None:
         state = self.markers.to_numpy()
+        state["nearest_spacing"] = self._nearest_fluid_spacing()
         bodies = None
         if self.bodies:
             bodies = self.bodies.sample()
