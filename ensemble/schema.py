@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from solver.config import BODY_MOTIONS as MOTIONS
-from solver.config import INTEGRATORS
+from solver.config import INTEGRATORS, KERNELS
 from solver.shapes import SHAPES
 
 from .tables import (
@@ -356,7 +356,7 @@ def _parse_base(raw: Any, file: str, locate) -> BaseSpec:
         flow = (key, tuple(float(v) for v in ([value, 0.0, 0.0] if is_number(value) else value)))
     options = {k: t.take(k, check) for k, check in BASE_OPTIONS.items() if t.has(k)}
 
-    fluid = _passthrough(t.table("fluid"), FluidConfig)
+    fluid = _passthrough(t.table("fluid"), FluidConfig, choices={"kernel": KERNELS})
     time_table = t.table("time", required=True)
     end_time = _alternative(time_table, ("end_time", "end_time_star"), positive)
     sample_interval = _alternative(time_table, ("sample_interval", "sample_interval_star"), positive)

@@ -23,7 +23,8 @@ MIN_MARKERS_ACROSS = 8
 #: move within one time step without leaving the 27-cell stencil built at its start).
 CELL_MARGIN = 1.05
 
-#: Kernel support of the cubic spline of Eq. 1, in smoothing lengths (kappa).
+#: Kernel support of both kernels (FluidConfig.kernel: the cubic spline of Eq. 1 and Wendland C2), in
+#: smoothing lengths (kappa).
 KERNEL_SUPPORT_RATIO = 2.0
 
 
@@ -129,7 +130,12 @@ class FluidConfig:
     error of Eqs. 4 and 9 drifts (+0.3% in cylinder_2d by t* = 4), and with it the mean pressure,
     by c_s^2 rho_0 times the drift; the uniform part of the pressure moves a body near a wall
     through the discretisation's error (README, "The mean pressure"). False, the default, is the
-    paper's scheme.
+    paper's scheme;
+    kernel: the SPH kernel W, of support 2h for either (solver.kernels.sph.kernel_value):
+    "cubic_spline", the default, is the paper's Eq. 1; "wendland_c2" is Wendland C2, which unlike a
+    B-spline has no pairing instability (fluid markers clumping in pairs in long runs) at any
+    neighbour number (Dehnen & Aly 2012, MNRAS 425, 1068), and whose gradient stays finite where
+    two markers meet.
     """
 
     density: float = 1000.0
@@ -142,6 +148,7 @@ class FluidConfig:
     background_pressure: float = 0.0
     density_diffusion: float = 0.0
     conserve_volume: bool = False
+    kernel: str = "cubic_spline"
 
     @property
     def kinematic_viscosity(self) -> float:
@@ -190,6 +197,7 @@ class HealthConfig:
 
 INITIAL_VELOCITIES = ("rest", "steady")
 INTEGRATORS = ("midpoint", "adams_bashforth3")
+KERNELS = ("cubic_spline", "wendland_c2")
 BODY_MOTIONS = ("free", "no_rotation", "fixed", "lateral_held", "lateral_held_no_rotation")
 
 #: Fewest marker spacings per body radius (the smallest semi-axis) the solver accepts.
@@ -261,7 +269,8 @@ class SimulationConfig:
     #: Options added after run ids were first handed out (dotted paths), left out of the JSON at
     #: their default so that the runs of existing campaigns keep their ids and checkpoints.
     LATER_OPTIONS: ClassVar[dict[str, Any]] = {"hold_flow_rate": False, "time.integrator": "midpoint",
-                                                   "fluid.density_diffusion": 0.0, "fluid.conserve_volume": False}
+                                                   "fluid.density_diffusion": 0.0, "fluid.conserve_volume": False,
+                                                   "fluid.kernel": "cubic_spline"}
 
     domain: Domain
     time: TimeConfig
@@ -397,6 +406,8 @@ def _validate(c: SimulationConfig) -> None:
         _positive("fluid.reference_velocity", f.reference_velocity)
     if not (math.isfinite(f.background_pressure) and f.background_pressure >= 0):
         _fail("fluid.background_pressure", "must be a finite number >= 0 [Pa]", f.background_pressure)
+    if f.kernel not in KERNELS:
+        _fail("fluid.kernel", f"must be one of {', '.join(KERNELS)}", f.kernel)
 
     _positive("spacing", c.spacing)
     _in_range("smoothing_ratio", c.smoothing_ratio, 1.0, 2.0)

@@ -72,13 +72,16 @@ def step_limits(config: SimulationConfig, max_speed: float, max_accel: float) ->
 
 
 def sph_params(config: SimulationConfig) -> sph.SPHParams:
-    """The kernels' constants for ``config``."""
+    """The kernels' constants for ``config``; kernel_norm makes 4 pi int W r^2 dr = 1 for its
+    FluidConfig.kernel."""
     f, h = config.fluid, config.smoothing_length
     p = sph.SPHParams()
     p.h = h
     p.inv_h = 1.0 / h
     p.support = config.kernel_support
-    p.kernel_norm = 1.0 / (4.0 * math.pi * h**3)
+    wendland = f.kernel == "wendland_c2"
+    p.wendland = int(wendland)
+    p.kernel_norm = 21.0 / (16.0 * math.pi * h**3) if wendland else 1.0 / (4.0 * math.pi * h**3)
     p.rho0 = f.density
     p.eos_scale = config.sound_speed**2 * f.density / f.eos_exponent
     p.gamma = f.eos_exponent

@@ -12,6 +12,10 @@ marker's exact distance from the surface (kernels.boundaries), which matters on 
 spacings across. For a rotating body the same extrapolation is applied to the fluid's velocity
 relative to the body's rigid motion, which adds -(beta - 1) omega x x_aw (no_slip_difference).
 
+The kernel W is the paper's cubic spline (Eq. 1) or, by FluidConfig.kernel, Wendland C2, which
+has no pairing instability (Dehnen & Aly 2012, MNRAS 425, 1068); both reach to 2h
+(kernel_value, kernel_gradient).
+
 The costly pair loops (XSPH, continuity and momentum, boundary extrapolation, Shepard) read the
 packed marker records of solver.state, one 16-byte load each (kernels.loads). They test each
 stencil segment's candidates into a bit mask of those within the support first, then evaluate the
@@ -46,7 +50,9 @@ class SPHParams:
     """Constants of the SPH discretisation.
 
     h: smoothing length [m]; inv_h: 1 / h [1/m] (the pair loops multiply by it instead of dividing
-    by h); support: kernel support 2h [m]; kernel_norm: 1 / (4 pi h^3) [1/m^3];
+    by h); support: kernel support 2h [m]; wendland: the kernel, 0 for the cubic spline of Eq. 1 and
+    1 for Wendland C2 (FluidConfig.kernel) [1]; kernel_norm: the chosen kernel's normalisation,
+    1 / (4 pi h^3) for the spline and 21 / (16 pi h^3) for Wendland C2 [1/m^3];
     rho0: reference density [kg/m^3]; eos_scale: c_s^2 rho0 / gamma of Eq. 7 [Pa];
     gamma: Tait exponent [1]; background_pressure [Pa]; viscosity: mu [Pa s];
     eps_h2: epsilon h^2 of Eq. 6 [m^2]; xsph: zeta of Eq. 11 [1];
@@ -57,6 +63,7 @@ class SPHParams:
     h: float
     inv_h: float
     support: float
+    wendland: int
     kernel_norm: float
     rho0: float
     eos_scale: float
@@ -71,10 +78,15 @@ class SPHParams:
 
 @wp.func
 def kernel_value(r: float, p: SPHParams) -> float:
-    """Cubic spline W(q, h) of Eq. 1 [1/m^3]."""
+    """W(q, h) at q = r / h [1/m^3]: the cubic spline of Eq. 1, or where p.wendland is 1 Wendland C2,
+    21 / (16 pi h^3) (1 - q/2)^4 (2q + 1) for q < 2 (Dehnen & Aly 2012, MNRAS 425, 1068)."""
     q = r * p.inv_h
     if q >= 2.0:
         return 0.0
+    if p.wendland == 1:
+        u = 1.0 - 0.5 * q
+        u2 = u * u
+        return p.kernel_norm * u2 * u2 * (2.0 * q + 1.0)
     t2 = 2.0 - q
     w = t2 * t2 * t2
     if q < 1.0:
@@ -85,13 +97,19 @@ def kernel_value(r: float, p: SPHParams) -> float:
 
 @wp.func
 def kernel_gradient(xab: wp.vec3, r: float, p: SPHParams) -> wp.vec3:
-    """grad_a W_ab of Eq. 1 for separation x_ab = x_a - x_b at distance r > 0 [1/m^4].
+    """grad_a W_ab of kernel_value's kernel for separation x_ab = x_a - x_b at distance r [1/m^4].
 
-    One division per pair (by r, approximate on a GPU: kernels.arithmetic); h enters through 1/h.
+    The cubic spline's is x_ab (dW/dr) / r, one division per pair (by r, approximate on a GPU:
+    kernels.arithmetic), 0/0 at r = 0: it needs r > 0. Wendland C2's is
+    x_ab (-5 kernel_norm (1 - q/2)^3) / h^2, with no division: finite, and zero, at r = 0 too.
+    h enters through 1/h.
     """
     q = r * p.inv_h
     if q >= 2.0:
         return wp.vec3(0.0)
+    if p.wendland == 1:
+        u = 1.0 - 0.5 * q
+        return xab * (-5.0 * p.kernel_norm * u * u * u * p.inv_h * p.inv_h)
     t2 = 2.0 - q
     dw = -3.0 * t2 * t2
     if q < 1.0:

@@ -59,6 +59,8 @@ CASES = [
      "unknown key; expected one of background_pressure, conserve_volume, density"),
     ("fluid-flag-not-boolean", GOOD + "\n[base.fluid]\nconserve_volume = 1\n", None, "base.fluid.conserve_volume",
      "must be true or false"),
+    ("fluid-kernel-unknown", GOOD + '\n[base.fluid]\nkernel = "quintic"\n', None, "base.fluid.kernel",
+     "must be one of 'cubic_spline', 'wendland_c2'"),
     ("missing-end-time", edit("end_time = 0.01\n", ""), None, "base.time", "one of end_time, end_time_star is required"),
     ("channel-key-on-pipe", edit("reynolds = 1.0", "reynolds = 1.0\ndepth = 1e-3"), None, "base.depth",
      "applies to a channel domain only"),
@@ -137,6 +139,12 @@ def test_the_good_file_is_good(tmp_path):
     path = tmp_path / "good.toml"
     path.write_text(GOOD + BODY, encoding="utf-8")
     assert len(expand(load_campaign(path))) == 2
+
+
+def test_fluid_kernel_reaches_the_solver_config(tmp_path):
+    path = tmp_path / "wendland.toml"
+    path.write_text(GOOD + '\n[base.fluid]\nkernel = "wendland_c2"\n', encoding="utf-8")
+    assert {run.config.fluid.kernel for run in expand(load_campaign(path))} == {"wendland_c2"}
 
 
 def test_pinch_run_of_a_bad_file_runs_nothing(tmp_path):

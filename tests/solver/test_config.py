@@ -33,6 +33,17 @@ def test_json_round_trip(config):
     assert json.loads(text)["domain"]["kind"] == config.domain.kind
 
 
+@pytest.mark.parametrize("kernel", ["cubic_spline", "wendland_c2"])
+def test_kernel_in_json_only_when_not_the_default(kernel):
+    """fluid.kernel came after run ids were handed out (SimulationConfig.LATER_OPTIONS): at its
+    default, the cubic spline, it stays out of the JSON, so existing runs keep their ids."""
+    config = channel(fluid=FluidConfig(kernel=kernel))
+    fluid = json.loads(config.to_json())["fluid"]
+    assert fluid.get("kernel") == (None if kernel == "cubic_spline" else kernel)
+    assert SimulationConfig.from_json(config.to_json()) == config
+    assert SimulationConfig.from_json(config.to_json()).fluid.kernel == kernel
+
+
 def test_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         channel().spacing = 1.0
@@ -44,6 +55,7 @@ def test_frozen():
     (dict(fluid=FluidConfig(xsph=1.5)), "fluid.xsph: must lie in [0.0, 1.0]"),
     (dict(fluid=FluidConfig(density_diffusion=-0.1)), "fluid.density_diffusion: must lie in [0.0, 1.0]"),
     (dict(fluid=FluidConfig(conserve_volume=1)), "fluid.conserve_volume: must be true or false"),
+    (dict(fluid=FluidConfig(kernel="quintic_spline")), "fluid.kernel: must be one of cubic_spline, wendland_c2"),
     (dict(domain=ChannelDomain(width=2e-3, length=5e-4, depth=1e-3)),
      "domain.length: a periodic extent must span at least 3 neighbour cells"),
     (dict(domain=ChannelDomain(width=5e-4, length=1e-3, depth=1e-3)),

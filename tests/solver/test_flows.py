@@ -12,11 +12,18 @@ from solver.integrator import EVALUATIONS_PER_STEP
 from solver.validation import POISEUILLE_TIMES, error_table, minimal_periodic_extent, pipe_poiseuille_config, transient_poiseuille_config
 
 
-def test_transient_plane_poiseuille_table1(device):
+@pytest.mark.parametrize("kernel", ["cubic_spline", "wendland_c2"])
+def test_transient_plane_poiseuille_table1(kernel, device):
     """Start-up from rest with Table 1's parameters, 20 markers across: RMS error over all fluid
     markers below 2% of the analytical maximum at that time, at every sample time up to steady
-    state (t = 2 s, nu t / w^2 = 0.5). Measured: 0.66, 0.44, 0.33, 0.31, 0.32 %."""
-    table = error_table(transient_poiseuille_config(markers_across=20), POISEUILLE_TIMES, device=device)
+    state (t = 2 s, nu t / w^2 = 0.5), with either kernel (FluidConfig.kernel). Measured: 0.66,
+    0.44, 0.33, 0.31, 0.32 % with the cubic spline; 0.84, 0.69, 0.93, 1.35, 1.65 % with Wendland
+    C2, whose steady profile runs 2.3% fast (least-squares v / v_exact at t = 2 s; the spline's
+    0.3%): on the initial lattice at h = 1.4 dx the viscous term of Eq. 6 sums to 0.982 of the
+    Laplacian with Wendland C2 and to 1.005 with the spline, so the fluid flows as if 2% less viscous."""
+    base = transient_poiseuille_config(markers_across=20)
+    config = base.replace(fluid=dataclasses.replace(base.fluid, kernel=kernel))
+    table = error_table(config, POISEUILLE_TIMES, device=device)
     assert list(table.time) == pytest.approx(list(POISEUILLE_TIMES))
     assert table.error_over_max_now.max() < 0.02, table.to_string()
 

@@ -1,5 +1,7 @@
-"""SPH building blocks evaluated through Warp: the cubic spline of Eq. 1 and the Tait law of Eq. 7."""
+"""SPH building blocks evaluated through Warp: the kernels (the cubic spline of Eq. 1 and Wendland C2)
+and the Tait law of Eq. 7."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -33,22 +35,43 @@ def _run(config: SimulationConfig, r: np.ndarray, device):
     return params, [a.numpy() for a in out]
 
 
+KERNELS = ("cubic_spline", "wendland_c2")
+
+
+def with_kernel(config: SimulationConfig, kernel: str) -> SimulationConfig:
+    """``config`` with FluidConfig.kernel set to ``kernel``."""
+    return config.replace(fluid=dataclasses.replace(config.fluid, kernel=kernel))
+
+
 @pytest.fixture(scope="module")
 def config():
     return transient_poiseuille_config()
 
 
-def test_kernel_normalised_and_compact(config, device):
+#: W(0) h^3 of each kernel: (2^3 - 4) / (4 pi) for the spline, 21 / (16 pi) for Wendland C2.
+PEAK = {"cubic_spline": 1 / math.pi, "wendland_c2": 21 / (16 * math.pi)}
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_kernel_normalised_and_compact(config, kernel, device):
+    """W(0) is the kernel's peak, W is 0 from 2h on, and 4 pi int_0^2h W r^2 dr = 1 within 1e-4
+    (trapezoidal rule over 4401 Warp-evaluated values; measured within 1e-7 for both kernels)."""
+    config = with_kernel(config, kernel)
     h = config.smoothing_length
     r = np.linspace(0, 2.2 * h, 4401)
     params, (w, _, _, _) = _run(config, r, device)
-    assert w[0] == pytest.approx(1 / (math.pi * h**3), rel=1e-5)  # (2^3 - 4) / (4 pi h^3)
+    assert w[0] == pytest.approx(PEAK[kernel] / h**3, rel=1e-5)
     assert np.all(w[r >= 2 * h * (1 + 1e-6)] == 0)
     integral = np.trapezoid(4 * np.pi * r**2 * w, r)
     assert integral == pytest.approx(1.0, abs=1e-4)
 
 
-def test_kernel_gradient_is_derivative(config, device):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_kernel_gradient_is_derivative(config, kernel, device):
+    """grad W along x_ab = (r, 0, 0) equals the central difference of W(r) at 3001 r in [0.05, 1.95] h,
+    within 0.2% plus 0.1% of the gradient's maximum. Measured: at most 0.15% (spline) and 0.11%
+    (Wendland C2) where |grad W| exceeds 1% of its maximum, and 0.03% of the maximum anywhere."""
+    config = with_kernel(config, kernel)
     h = config.smoothing_length
     r = np.linspace(0.05 * h, 1.95 * h, 3001)
     _, (w, grad, _, _) = _run(config, r, device)
@@ -56,14 +79,60 @@ def test_kernel_gradient_is_derivative(config, device):
     assert np.all(grad[:, 1:] == 0)
 
 
-def test_lattice_sum_of_kernel_is_one(config):
-    """On the initial lattice (h = 1.4 dx), sum_b W_ab V_b reproduces a constant within 0.5%."""
-    dx, h = config.spacing, config.smoothing_length
+def test_wendland_gradient_is_finite_where_markers_meet(config, device):
+    """Wendland C2's gradient has no division by r: at r = 0 (x_ab = 0) it is exactly zero, and at
+    r = 1e-12 h it is finite and -5 W_norm r / h^2, the limit of x_ab dW/dr / r (the cubic spline's
+    x_ab dW/dr / r is 0/0 at r = 0)."""
+    config = with_kernel(config, "wendland_c2")
+    h = config.smoothing_length
+    params, (_, grad, _, _) = _run(config, np.array([0.0, 1e-12 * h]), device)
+    assert np.all(np.isfinite(grad))
+    assert np.all(grad[0] == 0)
+    assert grad[1, 0] == pytest.approx(-5 * params.kernel_norm * 1e-12 * h / h**2, rel=1e-5)
+    assert np.all(grad[1, 1:] == 0)
+
+
+#: sum_b W_ab dx^3 - 1 on the simple cubic lattice at h = 1.4 dx, as measured (float32 W). Wendland C2
+#: overshoots more: at the same support its peak is higher (PEAK), so it is narrower.
+LATTICE_SUM_ERROR = {"cubic_spline": -1.034e-3, "wendland_c2": 4.541e-3}
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_lattice_sum_of_kernel_is_one(config, kernel, device):
+    """On the initial lattice (h = 1.4 dx), sum_b W_ab V_b reproduces a constant within 0.5%:
+    -0.10% for the cubic spline and +0.45% for Wendland C2 (LATTICE_SUM_ERROR, to 1e-5)."""
+    config = with_kernel(config, kernel)
+    dx = config.spacing
     g = np.arange(-4, 5) * dx
-    x, y, z = np.meshgrid(g, g, g, indexing="ij")
-    q = np.sqrt(x**2 + y**2 + z**2) / h
-    w = np.where(q < 1, (2 - q) ** 3 - 4 * (1 - q) ** 3, np.where(q < 2, (2 - q) ** 3, 0)) / (4 * np.pi * h**3)
-    assert np.sum(w) * dx**3 == pytest.approx(1.0, abs=5e-3)
+    r = np.sqrt(sum(c**2 for c in np.meshgrid(g, g, g, indexing="ij"))).ravel()
+    _, (w, _, _, _) = _run(config, r, device)
+    error = np.sum(w.astype(np.float64)) * dx**3 - 1
+    assert abs(error) < 5e-3
+    assert error == pytest.approx(LATTICE_SUM_ERROR[kernel], abs=1e-5)
+
+
+#: The viscous term of Eq. 6 on the same lattice as a Laplacian, sum_b V_b 2 (x_ab . grad_a W_ab) /
+#: (r^2 + epsilon h^2) (u_a - u_b) for u = y^2, over its exact value 2, as measured: Wendland C2 falls
+#: 1.8% short where the spline overshoots 0.5%, which is why its Poiseuille flow runs 2% fast
+#: (tests/solver/test_flows.py).
+LATTICE_LAPLACIAN = {"cubic_spline": 1.0053, "wendland_c2": 0.9817}
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_lattice_laplacian_of_viscous_term(config, kernel, device):
+    """The Morris Laplacian of Eq. 6 on the initial lattice (h = 1.4 dx) at marker a = 0, from the
+    Warp gradient: LATTICE_LAPLACIAN, to 1e-4."""
+    config = with_kernel(config, kernel)
+    dx, eps_h2 = config.spacing, config.fluid.viscous_regularisation * config.smoothing_length**2
+    g = np.arange(-4, 5) * dx
+    x, y, z = (c.ravel() for c in np.meshgrid(g, g, g, indexing="ij"))
+    r = np.sqrt(x**2 + y**2 + z**2)
+    others = r > 0
+    r, y = r[others], y[others]
+    _, (_, grad, _, _) = _run(config, r, device)
+    x_dot_grad = r * grad[:, 0].astype(np.float64)  # grad_a W is along x_ab, here (r, 0, 0)
+    laplacian = np.sum(dx**3 * 2 * x_dot_grad / (r**2 + eps_h2) * (0 - y**2))
+    assert laplacian / 2 == pytest.approx(LATTICE_LAPLACIAN[kernel], abs=1e-4)
 
 
 def test_tait_equation_of_state(config, device):
@@ -75,9 +144,9 @@ def test_tait_equation_of_state(config, device):
 
 
 def _all_pairs_rates(sim) -> tuple[np.ndarray, np.ndarray]:
-    """drho/dt and dv/dt of every marker from Eqs. 4-6 and 10-11, with the density diffusion term,
-    summed over all pairs in float64 (no cells, no stencil): the unoptimised reference for the
-    cell-list kernels."""
+    """drho/dt and dv/dt of every marker from Eqs. 4-6 and 10-11, with the density diffusion term and
+    the config's kernel, summed over all pairs in float64 (no cells, no stencil): the unoptimised
+    reference for the cell-list kernels."""
     s, cfg = sim.state(), sim.config
     p = sph_params(cfg)
     x, v, rho, m = (s[k].astype(np.float64) for k in ("x", "v", "rho", "mass"))
@@ -86,8 +155,13 @@ def _all_pairs_rates(sim) -> tuple[np.ndarray, np.ndarray]:
     d -= np.asarray(cfg.domain.size) * np.round(d / np.asarray(cfg.domain.size))
     r = np.linalg.norm(d, axis=2)
     q = r / p.h
-    w = np.where(q < 2, (2 - q).clip(0) ** 3 - np.where(q < 1, 4 * (1 - q).clip(0) ** 3, 0), 0) * p.kernel_norm
-    dw = np.where(q < 2, -3 * (2 - q).clip(0) ** 2 + np.where(q < 1, 12 * (1 - q).clip(0) ** 2, 0), 0) * p.kernel_norm
+    if cfg.fluid.kernel == "wendland_c2":
+        w = (1 - q / 2).clip(0) ** 4 * (2 * q + 1) * p.kernel_norm
+        dw = -5 * q * (1 - q / 2).clip(0) ** 3 * p.kernel_norm  # dW/dq
+    else:
+        t1, t2 = (1 - q).clip(0), (2 - q).clip(0)
+        w = (t2**3 - 4 * t1**3) * p.kernel_norm
+        dw = (-3 * t2**2 + 12 * t1**2) * p.kernel_norm
     np.fill_diagonal(r, 1.0)
     grad = d * (dw / (p.h * r))[..., None]
     np.fill_diagonal(w, 0.0)
@@ -109,13 +183,14 @@ def _all_pairs_rates(sim) -> tuple[np.ndarray, np.ndarray]:
 DX = 1e-4
 
 
-def _jittered_box(cells, smoothing_ratio, density_diffusion=0.0) -> SimulationConfig:
+def _jittered_box(cells, smoothing_ratio, density_diffusion=0.0, kernel="cubic_spline") -> SimulationConfig:
     """A periodic box of ``cells`` spacings per axis, fluid jittered by 0.2 dx, for the all-pairs comparisons."""
     from solver import BoxDomain, FluidConfig, TimeConfig
 
     return SimulationConfig(domain=BoxDomain(size=tuple(c * DX for c in cells)), spacing=DX, jitter=0.2, seed=5,
                             smoothing_ratio=smoothing_ratio,
-                            fluid=FluidConfig(reference_velocity=1e-2, density_diffusion=density_diffusion),
+                            fluid=FluidConfig(reference_velocity=1e-2, density_diffusion=density_diffusion,
+                                              kernel=kernel),
                             body_force=(0.1, 0.0, 0.0),
                             time=TimeConfig(end_time=1e-3, sample_interval=1e-3))
 
@@ -131,17 +206,19 @@ def _assert_rates_match_all_pairs(sim) -> None:
     np.testing.assert_allclose(dv, dv_ref, rtol=0, atol=5e-6 * np.abs(dv_ref).max())
 
 
-@pytest.mark.parametrize("reach, smoothing_ratio, cells, density_diffusion", [
-    (1, 1.4, (9, 10, 11), 0.0), (2, 1.4, (9, 10, 11), 0.0), (3, 1.4, (9, 10, 11), 0.0), (2, 2.0, (13, 14, 15), 0.0),
-    (2, 1.4, (9, 10, 11), 0.1)])
-def test_cell_list_rates_match_all_pairs_to_float32_roundoff(reach, smoothing_ratio, cells, density_diffusion, device):
+@pytest.mark.parametrize("reach, smoothing_ratio, cells, density_diffusion, kernel", [
+    (1, 1.4, (9, 10, 11), 0.0, "cubic_spline"), (2, 1.4, (9, 10, 11), 0.0, "cubic_spline"),
+    (3, 1.4, (9, 10, 11), 0.0, "cubic_spline"), (2, 2.0, (13, 14, 15), 0.0, "cubic_spline"),
+    (2, 1.4, (9, 10, 11), 0.1, "cubic_spline"), (2, 1.4, (9, 10, 11), 0.1, "wendland_c2")])
+def test_cell_list_rates_match_all_pairs_to_float32_roundoff(reach, smoothing_ratio, cells, density_diffusion, kernel,
+                                                             device):
     """The optimised rates (cell-sorted markers, trimmed stencils, pressure once per marker) equal a
     float64 all-pairs sum of the same equations to float32 round-off, for a jittered periodic box
-    with random velocities and densities, at h = 1.4 dx and at h = 2 dx (about 270 neighbours), and
-    with the density diffusion term."""
+    with random velocities and densities, at h = 1.4 dx and at h = 2 dx (about 270 neighbours),
+    with the density diffusion term, and with the Wendland C2 kernel."""
     from solver import Simulation
 
-    config = _jittered_box(cells, smoothing_ratio, density_diffusion)
+    config = _jittered_box(cells, smoothing_ratio, density_diffusion, kernel)
     sim = Simulation(config, device=device, neighbour_reach=reach)
     rng = np.random.default_rng(1)
     sim.set_fluid_velocities(rng.normal(0, 1e-2, (sim.fluid_count, 3)))
