@@ -203,8 +203,12 @@ def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, t
     bench.write_text(json.dumps({"results": [
         {"markers": 1000, "reach": 2, "marker_evaluations_per_s": 1e7, "device_name": "NVIDIA H100"},
         {"markers": 100000, "reach": 2, "marker_evaluations_per_s": 1e9, "device_name": "NVIDIA H100"},
-        {"markers": 1000, "reach": 1, "marker_evaluations_per_s": 5e6, "device_name": "NVIDIA H100"}]}))
-    rate = find_rate(directory=bench.parent)
+        {"markers": 1000, "reach": 1, "marker_evaluations_per_s": 5e6, "device_name": "NVIDIA H100"},
+        {"markers": 1000, "reach": 2, "marker_evaluations_per_s": 9e7, "device_name": "NVIDIA H100", "captured_steps": True}]}))
+    captured_only = tmp_path / "bench" / "h100_captured.json"
+    captured_only.write_text(json.dumps({"measured": "2099-01-01T00:00:00+00:00", "results": [
+        {"markers": 1000, "reach": 2, "marker_evaluations_per_s": 9e7, "device_name": "NVIDIA H100", "captured_steps": True}]}))
+    rate = find_rate(directory=bench.parent)  # the newer file holds captured steps only, which campaigns do not run
     assert rate.source.startswith(f"measured: {bench} (NVIDIA H100; 2 sizes")
     assert rate.at(10000) == pytest.approx(1e8) and rate.at(10) == pytest.approx(1e7)
     assert find_rate(directory=tmp_path / "none").at(5) == DEFAULT_RATE
