@@ -26,7 +26,10 @@ evaluates each candidate as it comes, to the bit. On an H200 the masks took the 
 1e6 markers from 2.63 to 2.45 ms, less than the 2x their idea promised
 (reports/benchmarks/h200_packed_records_mask_before_after.json). A form that gathered the
 neighbours into a per-thread index vector instead took 2.4x as long on an H100 (local memory;
-reports/benchmarks/h100_pair_loops_before_after.json).
+reports/benchmarks/h100_pair_loops_before_after.json). The two costliest loops are compiled with a
+register cap (48 for XSPH, 64 for continuity and momentum): on an H200 at daeac73 that left their
+rates bitwise equal and took a step at 1e6 markers from 5.69 to 5.25 ms, 7.63 to 7.09 ms on the
+Segre-Silberberg channel (reports/benchmarks/h200_register_caps_before_after.json).
 """
 
 import warp as wp
@@ -194,7 +197,7 @@ def extrapolate_boundary(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4),
     pressure_over_rho2[i] = pressure_over_density_squared(p_w, rho_w)
 
 
-@wp.kernel
+@wp.kernel(cuda_max_registers=48)
 def xsph_correction(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica: wp.array(dtype=wp.int32),
                     velocity_density: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
                     params: SPHParams, transport_velocity: wp.array(dtype=wp.vec3)):
@@ -293,7 +296,7 @@ def pair_acceleration(xij: wp.vec3, r2: float, grad: wp.vec3, rho_i: float, p_ov
     return vij * viscous - grad * (mass_j * (p_over_rho2_i + p_over_rho2_j))
 
 
-@wp.kernel
+@wp.kernel(cuda_max_registers=64)
 def fluid_rates(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica: wp.array(dtype=wp.int32),
                 velocity_density: wp.array(dtype=wp.vec4), transport_pressure: wp.array(dtype=wp.vec4),
                 kind: wp.array(dtype=wp.int32),
