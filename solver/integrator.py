@@ -27,10 +27,13 @@ On a GPU, with ``capture``, the launches of a whole step are captured once into 
 replayed: a step of a small run is otherwise bound by the host's launch overhead (40 to 60
 launches), not by the GPU. The time step (and the Adams-Bashforth weights) live in device arrays,
 so one graph serves every time step; there are two graphs, a step with the density
-re-initialisation and one without. The graphs replay the same kernels with the same arguments, so
-a captured run should be the launched one to the bit; that and its speed are still to be measured
-on a GPU (benchmarks/gpu_step_capture_session.sh, tests/solver/test_integrator.py), so capture is
-off by default. Warp's capture on a CPU (1.19-1.20) misplaces strided views such as the packed
+re-initialisation and one without. The graphs replay the same kernels with the same arguments, and
+on an H200 (2026-12-21, benchmarks/gpu_step_capture_session.sh) a captured run was the launched one
+to the bit (tests/solver/test_integrator.py and test_driving.py, midpoint rule). Captured, a step
+of 3e4 markers took 0.93 ms instead of 1.72, of 1e6 markers 5.52 instead of 5.67
+(reports/benchmarks/h200_captured_steps_daeac73.json). Capture stays off by default: campaigns pack
+their runs into batches of up to 4e6 markers, where it gains 2-3%, and the Adams-Bashforth scheme
+and a resumed run have not been compared captured on a GPU. Warp's capture on a CPU (1.19-1.20) misplaces strided views such as the packed
 records' parts, so steps are captured on CUDA devices only.
 """
 

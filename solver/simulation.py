@@ -137,8 +137,8 @@ class BatchedSimulation:
     is frozen and reported; the others go on. ``run()`` returns, for each config in order, its
     dataset or the SimulationDiverged that ended it. neighbour_reach: neighbour cells per search
     radius (a speed setting; results agree to round-off). capture_steps: replay each step from a
-    captured CUDA graph (solver.integrator: it takes the host's launch overhead out of small runs;
-    off by default until measured on a GPU).
+    captured CUDA graph (solver.integrator: it takes the host's launch overhead out of small runs,
+    1.85x at 3e4 markers on an H200; off by default, solver.integrator says why).
     """
 
     def __init__(self, configs, device: str | None = None, *, neighbour_reach: int = DEFAULT_REACH,
