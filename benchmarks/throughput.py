@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import json
 import math
 import subprocess
@@ -129,17 +130,18 @@ def phases(sim, repeats: int = 20) -> dict:
 
 
 def run_case(case: str, steps: int, device: str, reach: int | None = None, capture: bool = False,
-             integrator: str = "midpoint") -> dict:
+             integrator: str = "midpoint", kernel: str = "cubic_spline") -> dict:
     """Times ``steps`` steps of ``case``; reach: neighbour cells per search radius (default the
     solver's); capture: steps replayed from captured CUDA graphs; integrator: the time
-    integration scheme (solver.integrator)."""
+    integration scheme (solver.integrator); kernel: the SPH kernel (FluidConfig.kernel)."""
     import warp as wp
 
     from solver import BatchedSimulation
     from solver.integrator import EVALUATIONS_PER_STEP
     from solver.neighbours import DEFAULT_REACH
 
-    configs = [c.replace(time=dataclasses.replace(c.time, integrator=integrator)) for c in configs_of(case)]
+    configs = [c.replace(time=dataclasses.replace(c.time, integrator=integrator),
+                         fluid=dataclasses.replace(c.fluid, kernel=kernel)) for c in configs_of(case)]
     wp.init()
     cuda = wp.get_device(device).is_cuda
     before = wp.get_mempool_used_mem_current(device) if cuda else 0
@@ -163,6 +165,7 @@ def run_case(case: str, steps: int, device: str, reach: int | None = None, captu
         "gpu_bytes_per_marker": peak / n if peak is not None else None, "time_step_s": (sim.time - t0) / steps,
         "device": device, "device_name": wp.get_device(device).name, "warp_version": wp.__version__,
         "reach": sim.cells.grid.reach, "captured_steps": sim.integrator.capture, "integrator": integrator,
+        "kernel": kernel,
     }
     if case == "segre_silberberg":
         per_hour = (sim.time - t0) / wall * 3600.0
@@ -178,7 +181,8 @@ def _line(r: dict) -> str:
     mem = f"{r['gpu_bytes_per_marker']:.0f}" if r["gpu_bytes_per_marker"] is not None else "-"
     text = (f"{r['case']:<18} {r['markers']:>9} markers {r['replicas']:>3} repl  {r['ms_per_step']:8.2f} ms/step  "
             f"{r['marker_evaluations_per_s']:.3e} marker-evals/s  {mem:>4} B/marker  {r['device_name']}  "
-            f"reach {r.get('reach', '?')}  {r.get('integrator', 'midpoint')}{'  captured' if r.get('captured_steps') else ''}")
+            f"reach {r.get('reach', '?')}  {r.get('integrator', 'midpoint')}  {r.get('kernel', 'cubic_spline')}"
+            f"{'  captured' if r.get('captured_steps') else ''}")
     if "simulated_seconds_per_gpu_hour" in r:
         text += (f"\n{'':<18} {r['simulated_seconds_per_gpu_hour']:.3g} simulated s per GPU-hour; "
                  f"{PAPER_RUNS} runs of {PAPER_END_TIME:g} s: {r['paper_ensemble_gpu_hours']:.0f} GPU-hours")
@@ -197,16 +201,19 @@ def main(argv=None) -> int:
     parser.add_argument("--capture", action="store_true", help="replay steps from captured CUDA graphs")
     parser.add_argument("--integrator", default="midpoint",
                         help="time integration scheme(s), comma-separated: every case runs with each (solver.integrator)")
+    parser.add_argument("--kernel", default="cubic_spline",
+                        help="SPH kernel(s), comma-separated: every case runs with each (FluidConfig.kernel)")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
     if args.case:  # child process: one case, JSON on the last line of stdout
         case, steps = args.case.rsplit("@", 1)
-        print(json.dumps(run_case(case, int(steps), args.device, args.reach, args.capture, args.integrator)))
+        print(json.dumps(run_case(case, int(steps), args.device, args.reach, args.capture, args.integrator,
+                                  args.kernel)))
         return 0
 
     results = []
-    for integrator in args.integrator.split(","):
+    for integrator, kernel in itertools.product(args.integrator.split(","), args.kernel.split(",")):
         for case in args.cases.split(","):
             replicas = len(configs_of(case))
             size = float(case.partition(":")[2].split("x")[-1]) if ":" in case else 9e5
@@ -214,7 +221,7 @@ def main(argv=None) -> int:
             cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{case}@{steps}"]
             cmd += ["--reach", str(args.reach)] if args.reach else []
             cmd += ["--capture"] if args.capture else []
-            cmd += ["--integrator", integrator]
+            cmd += ["--integrator", integrator, "--kernel", kernel]
             done = subprocess.run(cmd, capture_output=True, text=True)
             if done.returncode != 0:
                 print(done.stderr[-3000:], file=sys.stderr)

@@ -38,3 +38,21 @@ def test_both_schemes_in_one_table_that_pinch_estimate_reads_per_scheme(tmp_path
     rate = measured_rate(out)
     for r in results:
         assert rate.at(r["markers"], r["integrator"]) == pytest.approx(r["marker_evaluations_per_s"], rel=1e-12)
+
+
+def test_kernels_side_by_side_are_recorded_and_the_estimate_takes_the_default_ones(tmp_path):
+    """--kernel cubic_spline,wendland_c2 times each case with each kernel; pinch estimate reads only
+    the default kernel's rows (campaigns of the other kernel are costed at the spline's rate)."""
+    import json
+
+    from ensemble.estimate import measured_rate
+
+    out = tmp_path / "throughput.json"
+    assert throughput.main(["--device", "cpu", "--cases", "pipe:2e3", "--steps", "3",
+                            "--kernel", "cubic_spline,wendland_c2", "--out", str(out)]) == 0
+    results = json.loads(out.read_text())["results"]
+    assert [r["kernel"] for r in results] == ["cubic_spline", "wendland_c2"]
+    assert results[0]["markers"] == results[1]["markers"]
+    spline = results[0]
+    assert measured_rate(out).at(spline["markers"], "midpoint") == pytest.approx(spline["marker_evaluations_per_s"],
+                                                                              rel=1e-12)
