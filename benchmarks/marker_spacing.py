@@ -3,8 +3,10 @@
 A run of cylinder_2d with the volume held and a background pressure of 5 Pa diverged at step 9 270
 with non-finite values (2026-12-21). Its fluid markers had paired: at t* = 7.75 half of them had
 a neighbour nearer than 0.56 dx (1 dx on the initial lattice) and the two that diverged sat on the
-same float32 position, where the kernel gradient of Eq. 1 divides zero by zero. Nothing the
-solver records shows that: the density error stayed below 0.3%. This script re-runs a run's
+same float32 position, where the kernel gradient of Eq. 1 divides zero by zero. The density
+error stayed below 0.3%; runs since 94b3937 record the fraction of paired markers and the nearest
+pair at each sample (datasets' paired_fraction, nearest_fluid_spacing). For a run from before, or
+for the whole distribution rather than those two numbers, this script re-runs a run's
 config.json from its start on the CPU and prints, at the times asked for, the distribution of
 each fluid marker's distance to its nearest fluid neighbour in units of dx (exactly, with a k-d
 tree over the periodic box).
