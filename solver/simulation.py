@@ -293,9 +293,9 @@ class BatchedSimulation:
             times.append(t_cfg.end_time)
         return times
 
-    def _nearest_fluid_spacing(self) -> np.ndarray:
-        """Each marker's distance to its nearest fluid marker [m] (kernels.spacing), in the initial
-        marker order as ``to_numpy`` gives the state; the kernel support where none is nearer.
+    def _nearest_fluid_spacing(self) -> wp.array:
+        """Each marker's distance to its nearest fluid marker [m] (kernels.spacing), in the markers'
+        sorted order, in scratch; the kernel support where none is nearer.
 
         The markers are binned first, so that the grid holds them at the first sample and after a
         restart too; the next step's sort of the same positions then leaves them as they are, so
@@ -307,14 +307,10 @@ class BatchedSimulation:
         wp.launch(spacing.nearest_fluid_spacing, dim=m.count,
                   inputs=[self.cells.grid, m.position_mass, m.replica, m.kind, self.config.kernel_support, nearest],
                   device=self.device)
-        ids = m.marker_id.numpy()
-        ordered = np.empty(m.count, dtype=np.float32)
-        ordered[ids] = nearest.numpy()
-        return ordered
+        return nearest
 
     def _sample(self) -> None:
-        state = self.markers.to_numpy()
-        state["nearest_spacing"] = self._nearest_fluid_spacing()
+        state = self.markers.to_numpy(also={"nearest_spacing": self._nearest_fluid_spacing()})
         bodies = None
         if self.bodies:
             bodies = self.bodies.sample()

@@ -134,11 +134,13 @@ class DeviceMarkers:
             wp.launch(gather, dim=self.count, inputs=[field, order, spare], device=field.device)
             wp.copy(field, spare)
 
-    def to_numpy(self) -> dict[str, np.ndarray]:
+    def to_numpy(self, also: dict[str, wp.array] | None = None) -> dict[str, np.ndarray]:
         """Host copies of the persistent state and the pressure, in the initial marker order (by
-        marker_id); the per-step scratch stays on the device."""
+        marker_id); the per-step scratch stays on the device. ``also``: further per-marker device
+        arrays in the current (sorted) order, copied alongside under their names."""
         ids = self.marker_id.numpy()
         inverse = np.empty_like(ids)
         inverse[ids] = np.arange(len(ids))
         names = [name for name in SORTED_FIELDS if name != "marker_id"] + ["pressure"]
-        return {name: getattr(self, name).numpy()[inverse] for name in names}
+        arrays = {name: getattr(self, name) for name in names} | (also or {})
+        return {name: array.numpy()[inverse] for name, array in arrays.items()}

@@ -1,29 +1,27 @@
 """Marker pairing: the nearest fluid-neighbour distance of the pair loop against an exact k-d tree,
 the sampled fraction of paired markers, and the note a non-finite failure carries."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
 from solver import Simulation
-from solver.config import periodic_lengths
 from solver.geometry import FLUID
 from solver.observe import PAIRED_SPACING, pairing
 from solver.validation import transient_poiseuille_config
 
-#: A box length along walled axes that no pair reaches across [m].
-UNWRAPPED = 1.0e3
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+from marker_spacing import nearest_fluid_distances, periodic_box  # noqa: E402  (the exact k-d tree reference)
 
 
 def channel(**changes):
     return transient_poiseuille_config(markers_across=10, end_time=0.004, sample_interval=0.002).replace(**changes)
 
 
-def exact_nearest(config, x: np.ndarray) -> np.ndarray:
-    """Each point's distance to its nearest other point [m], periodic where the domain is."""
-    box = np.array([UNWRAPPED if length is None else length for length in periodic_lengths(config.domain)])
-    wrapped = np.mod(x.astype(np.float64), box)
-    return cKDTree(wrapped, boxsize=box).query(wrapped, k=2)[0][:, 1]
+def nearest_in_marker_order(sim) -> np.ndarray:
+    return sim.markers.to_numpy(also={"nearest": sim._nearest_fluid_spacing()})["nearest"]
 
 
 def test_pair_loop_finds_each_fluid_markers_nearest_fluid_neighbour(device):
@@ -33,11 +31,11 @@ def test_pair_loop_finds_each_fluid_markers_nearest_fluid_neighbour(device):
     sim = Simulation(config, device=device)
     state = sim.markers.to_numpy()
     fluid = state["kind"] == FLUID
-    found = sim._nearest_fluid_spacing()[fluid]
-    expected = exact_nearest(config, state["x"][fluid])
+    found = nearest_in_marker_order(sim)[fluid]
+    expected = nearest_fluid_distances(state["x"][fluid].astype(np.float64), periodic_box(config))
     assert expected.min() < 0.6 * config.spacing and expected.max() > 1.0 * config.spacing
     np.testing.assert_allclose(found, expected, rtol=2e-6, atol=1e-6 * config.spacing)
-    assert np.all(sim._nearest_fluid_spacing()[~fluid] == pytest.approx(config.kernel_support))
+    assert np.all(nearest_in_marker_order(sim)[~fluid] == pytest.approx(config.kernel_support))
 
 
 def test_a_lattice_start_has_no_pairs_and_the_dataset_records_it(device):
