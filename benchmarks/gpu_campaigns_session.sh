@@ -9,18 +9,33 @@
 #   bash benchmarks/gpu_campaigns_session.sh 500 poiseuille_transient cylinder_2d cylinder_2d:gpu_fine ...
 # Across sessions (a machine is held 30 minutes at most): with PINCH_STORE_OUT=1 the whole store,
 # checkpoints included, also comes back as store.tgz.partNN (15 MiB pieces, at most 4); put them in
-# .devwarp/store/ here and carry that folder in a call of the next session (after Warp is set up):
-# a machine without a store starts from it, and the batches resume from their checkpoints.
+# .devwarp/store/ here and carry them in the next session's calls (after Warp is set up): a machine
+# without a store starts from it, and the batches resume from their checkpoints. A call's 64 MiB may
+# not hold the working tree and every piece, so each call stashes the pieces it carries in
+# /tmp/pinch-store-parts (kept while the machine is warm) and the store is unpacked once the
+# stash is a whole archive; until then the call stops before any campaign, which would otherwise
+# start afresh. For example (4 sphere runs, 3 pieces): call C carries part00 with the pip wheels,
+# `bash benchmarks/gpu_campaigns_session.sh 0`; call D carries part01 and part02 and names the campaigns.
 set -o pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 out=${OUT:-out}; mkdir -p "$out"
 root=${PINCH_RUNS:-/tmp/pinch-runs}
 budget=$1; shift
-carried=.devwarp/store
-if [ ! -d "$root" ] && ls "$carried"/store.tgz.part* >/dev/null 2>&1; then
-  mkdir -p "$(dirname "$root")"
-  cat "$carried"/store.tgz.part* | tar -xzf - -C "$(dirname "$root")" && echo "store: resumed from $carried" | tee "$out/store.txt"
+carried=.devwarp/store stash=/tmp/pinch-store-parts
+if ls "$carried"/store.tgz.part* >/dev/null 2>&1; then
+  mkdir -p "$stash" && cp "$carried"/store.tgz.part* "$stash"/
 fi
+if [ ! -d "$root" ] && ls "$stash"/store.tgz.part* >/dev/null 2>&1; then
+  if cat "$stash"/store.tgz.part* | gzip -t 2>/dev/null; then
+    mkdir -p "$(dirname "$root")"
+    cat "$stash"/store.tgz.part* | tar -xzf - -C "$(dirname "$root")" && echo "store: resumed from $stash" | tee "$out/store.txt"
+  else
+    echo "store: $(ls "$stash"/store.tgz.part* | wc -l) pieces stashed in $stash, not yet a whole archive:" \
+      "carry the rest in the next call (no campaign runs until then)" | tee "$out/store.txt"
+    exit 0
+  fi
+fi
+[ "$#" -gt 0 ] || { echo "no campaigns named"; exit 0; }
 deadline=$((SECONDS + budget))
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$out/gpu.txt"
 for campaign in "$@"; do
