@@ -165,10 +165,10 @@ class Integrator:
             self._launch(volume.restore_fluid_volume, [m.kind, m.replica, self.active, self._volume_sums,
                                                        self.fluid_volume, m.rho])
 
-    def sort(self) -> None:
+    def sort(self, also=()) -> None:
         """Wraps the positions into the box, re-bins the markers and reorders every marker array
-        (the scheme's per-marker history included) by cell."""
-        self.m.reorder(self.cells.build(self.m.x, self.m.replica), also=self.sorted_history)
+        (the scheme's per-marker history included, and the per-marker arrays ``also``) by cell."""
+        self.m.reorder(self.cells.build(self.m.x, self.m.replica), also=self.sorted_history + list(also))
 
     def set_time_step(self, dt: float) -> None:
         """Makes dt [s] the device's time step (copied only when it changes)."""

@@ -299,10 +299,11 @@ class BatchedSimulation:
 
         The markers are binned first, so that the grid holds them at the first sample and after a
         restart too; the next step's sort of the same positions then leaves them as they are, so
-        the run goes on as it would have.
+        the run goes on as it would have. The pressure, which a step rewrites before reading and so
+        does not sort, follows the markers here: the sample and a snapshot report it.
         """
         m = self.markers
-        self.integrator.sort()
+        self.integrator.sort(also=[m.pressure])
         nearest = m.scratch[wp.float32]
         wp.launch(spacing.nearest_fluid_spacing, dim=m.count,
                   inputs=[self.cells.grid, m.position_mass, m.replica, m.kind, self.config.kernel_support, nearest],

@@ -62,3 +62,22 @@ def test_a_non_finite_failure_says_how_far_the_fluid_had_paired(device):
     assert last["paired_fraction"] == 0.0 and 0.5 < last["nearest_fluid_spacing"] < 0.6
     assert f"{100 * last['paired_fraction']:.1f}% of the fluid markers" in note
     assert f"{last['nearest_fluid_spacing']:.3f} dx apart" in note and "Marker pairing" in note
+
+
+def test_the_sort_at_a_sample_keeps_each_markers_pressure_with_it(device):
+    """The sample bins the markers again (for the nearest spacing): every attribute a sample or
+    snapshot reports, the pressure included, stays with its marker when that changes their order."""
+    sim = Simulation(channel(jitter=0.25, seed=3), device=device)
+    sim.step()
+    m = sim.markers
+    x = m.x.numpy()
+    x[:, 0] += 0.37 * sim.cells.cell_width[0]  # along the periodic flow direction: new cells, a new order
+    m.x.assign(x)
+    order_before = m.marker_id.numpy().copy()
+    before = m.to_numpy()
+    sim._nearest_fluid_spacing()
+    assert np.any(m.marker_id.numpy() != order_before)
+    after = m.to_numpy()
+    assert np.ptp(before["pressure"]) > 0.0
+    for name in ("pressure", "v", "rho", "kind"):
+        np.testing.assert_array_equal(after[name], before[name], err_msg=name)
