@@ -13,6 +13,11 @@ from .kernels.neighbours import gather
 #: Attributes that follow a marker when the arrays are reordered by cell.
 SORTED_FIELDS = ("x", "v", "rho", "mass", "kind", "replica", "marker_id", "surface_normal", "surface_depth")
 
+#: The sorted fields that travel inside a packed record (x and mass in position_mass, v and rho in
+#: velocity_density), and those gathered one by one.
+PACKED_SORTED_FIELDS = ("x", "mass", "v", "rho")
+SEPARATE_SORTED_FIELDS = tuple(name for name in SORTED_FIELDS if name not in PACKED_SORTED_FIELDS)
+
 #: What a checkpoint keeps: the sorted fields and the pressure, which a sample taken on resuming,
 #: before any step, reports. Everything else is rewritten by the next step before it is read
 #: (checkpoints are written just after a health check, which reads dv/dt).
@@ -128,8 +133,18 @@ class DeviceMarkers:
 
     def reorder(self, order: wp.array, also=()) -> None:
         """Applies the permutation ``order`` to every sorted field and to the per-marker arrays
-        ``also`` (an integrator's rate history), through the scratch of its type."""
-        for field in [getattr(self, name) for name in SORTED_FIELDS] + list(also):
+        ``also`` (an integrator's rate history), through the scratch of its type.
+
+        The packed records position_mass and velocity_density move whole, one 16-byte load and
+        store a marker and a contiguous copy back, instead of a strided gather and copy for each of
+        their four parts. Their spare is transport_pressure: its parts (a stage's XSPH velocity and
+        p / rho^2) are written by every rate evaluation before anything reads them, so between
+        steps, where the sorts happen, they hold nothing that is needed.
+        """
+        for record in (self.position_mass, self.velocity_density):
+            wp.launch(gather, dim=self.count, inputs=[record, order, self.transport_pressure], device=record.device)
+            wp.copy(record, self.transport_pressure)
+        for field in [getattr(self, name) for name in SEPARATE_SORTED_FIELDS] + list(also):
             spare = self.scratch[field.dtype]
             wp.launch(gather, dim=self.count, inputs=[field, order, spare], device=field.device)
             wp.copy(field, spare)
