@@ -63,19 +63,23 @@ def adams_bashforth_weights(step: float, previous: list[float]) -> tuple[float, 
     """Weights of the rates now and one and two steps back for a step of ``step`` [s] after the
     steps ``previous`` [s] (latest first; as many as the history holds, at most two): the integral
     over the step of the polynomial through the rates at those times, over ``step``. Constant
-    steps give 23/12, -16/12, 5/12; one previous step 1 + r/2, -r/2 (r its ratio); none 1."""
-    nodes = [0.0]
-    for length in previous[:2]:
-        nodes.append(nodes[-1] - length)
-    weights = []
-    for j, node in enumerate(nodes):
-        basis = np.poly1d([1.0])
-        for k, other in enumerate(nodes):
-            if k != j:
-                basis = basis * np.poly1d([1.0, -other]) / (node - other)
-        integral = basis.integ()
-        weights.append((integral(step) - integral(0.0)) / step)
-    return tuple(weights + [0.0] * (3 - len(weights)))
+    steps give 23/12, -16/12, 5/12; one previous step 1 + r/2, -r/2 (r its ratio); none 1.
+
+    With the rates at 0, -a and -(a + b) and the step h, the Lagrange basis integrates to
+    1 + h (2h + 3 (2a + b)) / (6 a (a + b)), -h (2h + 3 (a + b)) / (6 a b) and
+    h (2h + 3a) / (6 b (a + b)), in closed form: this runs on the host every step, where a general
+    polynomial integral took 0.7 ms (as long as a GPU step of 3e4 markers).
+    """
+    h = step
+    if not previous:
+        return (1.0, 0.0, 0.0)
+    a = previous[0]
+    if len(previous) == 1:
+        return (1.0 + 0.5 * h / a, -0.5 * h / a, 0.0)
+    b = previous[1]
+    return (1.0 + h * (2.0 * h + 3.0 * (2.0 * a + b)) / (6.0 * a * (a + b)),
+            -h * (2.0 * h + 3.0 * (a + b)) / (6.0 * a * b),
+            h * (2.0 * h + 3.0 * a) / (6.0 * b * (a + b)))
 
 
 class Integrator:

@@ -71,6 +71,10 @@ def test_adams_bashforth_weights_integrate_the_quadratic_through_the_rates():
     weights = adams_bashforth_weights(step, previous)
     exact = rate.integ()(t_now + step) - rate.integ()(t_now)
     assert step * sum(w * rate(t) for w, t in zip(weights, times)) == pytest.approx(exact, rel=1e-12)
+    line = np.poly1d([-1.5, 0.8])  # with one step before, a linear rate exactly
+    weights = adams_bashforth_weights(step, previous[:1])
+    exact = line.integ()(t_now + step) - line.integ()(t_now)
+    assert step * sum(w * line(t) for w, t in zip(weights, times)) == pytest.approx(exact, rel=1e-12)
 
 
 def adams_bashforth(config: SimulationConfig) -> SimulationConfig:
