@@ -9,6 +9,9 @@ the periodic health checks. Cases:
 - ``pipe:N``: one periodic pipe of about N markers (Table 3 fluid, Re = 60), no bodies; the
   largest also gets a breakdown of the step by phase;
 - ``batch:RxN``: R replicas of the ``pipe:N`` run in one BatchedSimulation;
+- ``campaign:FILE:SCALE``: every run of a campaign at a scale in one batch (they must share a
+  batch, as the executor would pack them), with the campaign's own scheme and kernel: how fast a
+  campaign steps, bodies and all, against the pipes without bodies;
 - ``segre_silberberg``: Table 3's pipe (R = 5.6 mm, a = 0.4 mm, Re = 60, 3 markers per sphere
   radius) with 8 free spheres at 0.1 % volume fraction (periodic length 21.8 mm), reported also as
   simulated seconds per GPU-hour and the GPU-hours of the paper's ensemble of 192 runs of 14 s.
@@ -92,6 +95,12 @@ def configs_of(case: str) -> list:
         return [pipe_config(float(size))] * int(replicas)
     if kind == "segre_silberberg":
         return [segre_silberberg_config()]
+    if kind == "campaign":
+        from ensemble.expand import expand
+        from ensemble.schema import load_campaign
+
+        file, _, scale = arg.rpartition(":")
+        return [run.config for run in expand(load_campaign(file, scale))]
     raise ValueError(f"unknown case {case!r}: pipe:N, batch:RxN or segre_silberberg")
 
 
@@ -140,8 +149,10 @@ def run_case(case: str, steps: int, device: str, reach: int | None = None, captu
     from solver.integrator import EVALUATIONS_PER_STEP
     from solver.neighbours import DEFAULT_REACH
 
-    configs = [c.replace(time=dataclasses.replace(c.time, integrator=integrator),
-                         fluid=dataclasses.replace(c.fluid, kernel=kernel)) for c in configs_of(case)]
+    configs = configs_of(case)
+    if not case.startswith("campaign:"):
+        configs = [c.replace(time=dataclasses.replace(c.time, integrator=integrator),
+                             fluid=dataclasses.replace(c.fluid, kernel=kernel)) for c in configs]
     wp.init()
     cuda = wp.get_device(device).is_cuda
     before = wp.get_mempool_used_mem_current(device) if cuda else 0
@@ -164,8 +175,8 @@ def run_case(case: str, steps: int, device: str, reach: int | None = None, captu
         "marker_evaluations_per_s": n * EVALUATIONS_PER_STEP[sim.config.time.integrator] * steps / wall,
         "gpu_bytes_per_marker": peak / n if peak is not None else None, "time_step_s": (sim.time - t0) / steps,
         "device": device, "device_name": wp.get_device(device).name, "warp_version": wp.__version__,
-        "reach": sim.cells.grid.reach, "captured_steps": sim.integrator.capture, "integrator": integrator,
-        "kernel": kernel,
+        "reach": sim.cells.grid.reach, "captured_steps": sim.integrator.capture,
+        "integrator": sim.config.time.integrator, "kernel": sim.config.fluid.kernel,
     }
     if case == "segre_silberberg":
         per_hour = (sim.time - t0) / wall * 3600.0
@@ -213,11 +224,16 @@ def main(argv=None) -> int:
         return 0
 
     results = []
-    for integrator, kernel in itertools.product(args.integrator.split(","), args.kernel.split(",")):
+    variants = list(itertools.product(args.integrator.split(","), args.kernel.split(",")))
+    for integrator, kernel in variants:
         for case in args.cases.split(","):
-            replicas = len(configs_of(case))
-            size = float(case.partition(":")[2].split("x")[-1]) if ":" in case else 9e5
-            steps = args.steps or max(10, min(500, round(2e8 / (size * replicas))))
+            if case.startswith("campaign:"):
+                if (integrator, kernel) != variants[0]:
+                    continue  # its own scheme and kernel: once
+                steps = args.steps or 200
+            else:
+                size = float(case.partition(":")[2].split("x")[-1]) if ":" in case else 9e5
+                steps = args.steps or max(10, min(500, round(2e8 / (size * len(configs_of(case))))))
             cmd = [sys.executable, __file__, "--device", args.device, "--case", f"{case}@{steps}"]
             cmd += ["--reach", str(args.reach)] if args.reach else []
             cmd += ["--capture"] if args.capture else []

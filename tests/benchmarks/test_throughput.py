@@ -56,3 +56,31 @@ def test_kernels_side_by_side_are_recorded_and_the_estimate_takes_the_default_on
     spline = results[0]
     assert measured_rate(out).at(spline["markers"], "midpoint") == pytest.approx(spline["marker_evaluations_per_s"],
                                                                               rel=1e-12)
+
+
+def test_a_campaign_is_timed_once_as_its_runs_step_and_the_estimate_leaves_it_out(tmp_path):
+    """campaign:FILE:SCALE times the campaign's runs in one batch with the campaign's own scheme and
+    kernel, whatever --integrator and --kernel say (once, not once per variant); pinch estimate's
+    rate takes only the size benchmarks."""
+    import json
+
+    from ensemble.estimate import measured_rate
+    from ensemble.expand import expand
+    from ensemble.schema import load_campaign
+
+    campaign = Path(__file__).resolve().parents[2] / "campaigns" / "cylinder_2d.toml"
+    runs = expand(load_campaign(campaign, "ci"))
+    out = tmp_path / "throughput.json"
+    assert throughput.main(["--device", "cpu", "--cases", f"campaign:{campaign}:ci,pipe:2e3", "--steps", "2",
+                            "--integrator", "adams_bashforth3", "--kernel", "cubic_spline,wendland_c2",
+                            "--out", str(out)]) == 0
+    results = json.loads(out.read_text())["results"]
+    assert [r["case"].split(":")[0] for r in results] == ["campaign", "pipe", "pipe"]
+    timed = results[0]
+    assert timed["replicas"] == len(runs)
+    assert timed["integrator"] == runs[0].config.time.integrator != "adams_bashforth3"
+    assert timed["kernel"] == runs[0].config.fluid.kernel
+    pipe = results[1]
+    rate = measured_rate(out)
+    assert rate.at(timed["markers"], "adams_bashforth3") == pytest.approx(pipe["marker_evaluations_per_s"], rel=1e-12)
+    assert not rate.measured_with("midpoint")
