@@ -105,6 +105,9 @@ class BodySystem:
         self.body_configs = list(bodies)
         self.count = len(self.body_configs)
         self.body_replica = np.asarray(body_replica)
+        #: Whether Eq. 19 has pairs to sum: only where a body is not a sphere. Its pass visits every
+        #: neighbour candidate of every BCE marker, so a run of spheres skips it.
+        self.marker_lubrication = any(b.shape != "sphere" for b in self.body_configs)
         self.first_bce = markers.count - markers.bodies.count
         fluid_density = self.fluid_density = config.fluid.density
         body_force = np.asarray(config.body_force)
@@ -197,9 +200,11 @@ class BodySystem:
             grid, m.x, m.replica, m.v, m.rho, m.pressure_over_rho2, m.mass, m.kind, m.marker_id, m.surface_depth,
             m.boundary_omega,
             self.geometry, params, self.bce_force, self.bce_moment])
-        wp.launch(lk.marker_lubrication, dim=m.count, device=self.device, inputs=[
-            grid, m.x, m.replica, m.v, m.kind, m.marker_id, self.first_bce, self.bce_body, self.shape, m.surface_depth,
-            cfg.smoothing_length, cfg.lubrication_range, cfg.fluid.viscosity, self.bce_force])
+        if self.marker_lubrication:
+            wp.launch(lk.marker_lubrication, dim=m.count, device=self.device, inputs=[
+                grid, m.x, m.replica, m.v, m.kind, m.marker_id, self.first_bce, self.bce_body, self.shape,
+                m.surface_depth, cfg.smoothing_length, cfg.kernel_support, cfg.lubrication_range, cfg.fluid.viscosity,
+                self.bce_force])
         wp.launch(bk.sum_body_loads, dim=self.count, device=self.device, inputs=[
             self.bce_start, self.bce_force, self.bce_moment, self.bce_offset, self.orientation, self.omega,
             self.volume, cfg.fluid.viscosity, self.force, self.torque])

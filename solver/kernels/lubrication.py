@@ -5,7 +5,8 @@ F_i = -6 pi mu (a_i a_j / (a_i + a_j))^2 (1/s - 1/Delta_c) ((V_i - V_j) . n) n f
 Delta_c (a wall is a sphere of infinite radius: the factor becomes a_i^2). Other shapes, and a
 sphere facing one: the marker-wise Eq. 19 between BCE markers of different bodies (and between a
 body's BCE markers and wall markers), f = -(3/2) pi mu h^2 (1/s* - 1/Delta_c) (v_ij . n) n with s*
-the gap between the two markers' surfaces. Gaps are floored at a hundredth of Delta_c so the force
+the gap between the two markers' surfaces, over the pairs within the kernel support (the paper's
+neighbour lists, section 2.5). Gaps are floored at a hundredth of Delta_c so the force
 stays finite; an actual overlap is caught by the health check.
 """
 
@@ -77,10 +78,11 @@ def marker_lubrication(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.a
                        v: wp.array(dtype=wp.vec3),
                        kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32), first_bce: int,
                        bce_body: wp.array(dtype=wp.int32), body_shape: wp.array(dtype=wp.int32),
-                       surface_depth: wp.array(dtype=float), h: float, cutoff: float, viscosity: float,
-                       bce_force: wp.array(dtype=wp.vec3)):
-    """Eq. 19, added to each BCE marker's force: pairs with markers of another body when either body
-    is not a sphere, and with wall markers when this body is not a sphere."""
+                       surface_depth: wp.array(dtype=float), h: float, support: float, cutoff: float,
+                       viscosity: float, bce_force: wp.array(dtype=wp.vec3)):
+    """Eq. 19, added to each BCE marker's force: pairs within the kernel support ``support`` [m] with
+    markers of another body when either body is not a sphere, and with wall markers when this body
+    is not a sphere. Between spheres and walls alone it adds nothing (Eq. 18 serves them)."""
     i = wp.tid()
     if kind[i] != BODY:
         return
@@ -109,7 +111,7 @@ def marker_lubrication(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.a
             xij = xi - x[j] + image
             dist = wp.length(xij)
             gap = dist - di - surface_depth[j]
-            if gap >= cutoff or dist <= 0.0:
+            if gap >= cutoff or dist <= 0.0 or dist >= support:
                 continue
             n = xij / dist
             g = wp.max(gap, MIN_GAP_FRACTION * cutoff)

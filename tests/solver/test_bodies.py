@@ -203,6 +203,68 @@ def test_sphere_wall_lubrication_is_eq18_with_an_infinite_wall_radius(domain_kin
     np.testing.assert_allclose(f, -magnitude * towards, rtol=1e-4, atol=1e-6 * magnitude)
 
 
+def _marker_lubrication(config, device):
+    """Eq. 19's force on each BCE marker alone (marker_lubrication on zeroed forces), in marker order."""
+    sim = Simulation(config, device=device)
+    b, m = sim.bodies, sim.markers
+    sim.integrator.sort()  # the grid is first built by a step or sample
+    b.place_markers(m, sim.cells.grid)
+    b.bce_force.zero_()
+    wp.launch(lk.marker_lubrication, dim=m.count, device=sim.device,
+              inputs=[sim.cells.grid, m.x, m.replica, m.v, m.kind, m.marker_id, b.first_bce, b.bce_body, b.shape,
+                      m.surface_depth, config.smoothing_length, config.kernel_support, config.lubrication_range,
+                      config.fluid.viscosity, b.bce_force])
+    return sim, b.bce_force.numpy().astype(float)
+
+
+def test_marker_wise_lubrication_is_eq19_summed_over_the_pairs_within_the_support(device):
+    """An ellipsoid (radii 4, 2, 3 dx) 0.3 dx above a channel wall, approaching it at 1 mm/s: each BCE
+    marker's force is sum_k -(3/2) pi mu h^2 (1/s* - 1/Delta_c) (v_ij . n) n over the wall markers
+    within the kernel support whose surface gap s* = |x_ij| - d_i - d_j is below Delta_c, evaluated
+    here pair by pair; in all it pushes the body off the wall."""
+    a, gap = (4 * DX, 2 * DX, 3 * DX), 0.3 * DX
+    body = BodyConfig(shape="ellipsoid", radii=a, position=(6 * DX, a[1] + gap, 6 * DX), velocity=(0.0, -1e-3, 0.0))
+    config = SimulationConfig(domain=ChannelDomain(width=20 * DX, length=12 * DX, depth=12 * DX), spacing=DX,
+                              body_force=(5e-3, 0, 0), time=TimeConfig(end_time=0.1, sample_interval=0.1),
+                              bodies=(body,))
+    sim, found = _marker_lubrication(config, device)
+    state = sim.markers.to_numpy()
+    x, v, depth, kind = (state[k].astype(float) for k in ("x", "v", "surface_depth", "kind"))
+    bce, wall = np.flatnonzero(kind == 2), np.flatnonzero(kind == 1)
+    xij = x[bce][:, None, :] - x[wall][None, :, :]
+    for axis in (0, 2):  # the channel's periodic length and depth, 12 dx each: the nearest image
+        xij[..., axis] -= 12 * DX * np.round(xij[..., axis] / (12 * DX))
+    dist = np.linalg.norm(xij, axis=2)
+    s = dist - depth[bce][:, None] - depth[wall][None, :]
+    cutoff, h, mu = config.lubrication_range, config.smoothing_length, config.fluid.viscosity
+    pairs = (s < cutoff) & (dist < config.kernel_support)
+    n = xij / dist[..., None]
+    vn = np.einsum("ijk,ijk->ij", v[bce][:, None, :] - v[wall][None, :, :], n)
+    magnitude = 1.5 * np.pi * mu * h * h * (1 / np.maximum(s, 0.01 * cutoff) - 1 / cutoff) * vn
+    expected = -np.sum(np.where(pairs[..., None], n * magnitude[..., None], 0.0), axis=1)
+    assert pairs.sum() > 50
+    first = sim.bodies.first_bce
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(found[bce - first], expected, rtol=1e-4, atol=1e-5 * scale)
+    assert expected[:, 1].sum() > 0
+
+
+def test_spheres_and_walls_take_no_marker_wise_lubrication_and_skip_its_pass(device):
+    """Two spheres 0.2 dx apart, one 0.2 dx off the wall, closing: Eq. 19 has no pair among them
+    (Eq. 18 serves spheres), so their BodySystem does not launch it; an ellipsoid's does."""
+    a = 3 * DX
+    spheres = (BodyConfig.sphere(a, (5 * DX, a + 0.2 * DX, 6 * DX), velocity=(1e-3, -1e-3, 0.0)),
+               BodyConfig.sphere(a, (5 * DX + 2 * a + 0.2 * DX, a + 0.2 * DX, 6 * DX)))
+    config = SimulationConfig(domain=ChannelDomain(width=20 * DX, length=18 * DX, depth=12 * DX), spacing=DX,
+                              body_force=(5e-3, 0, 0), time=TimeConfig(end_time=0.1, sample_interval=0.1),
+                              bodies=spheres)
+    sim, found = _marker_lubrication(config, device)
+    assert not sim.bodies.marker_lubrication
+    assert np.all(found == 0.0)
+    ellipsoid = BodyConfig(shape="ellipsoid", radii=(4 * DX, 2 * DX, 3 * DX), position=(9 * DX, 14 * DX, 6 * DX))
+    assert Simulation(config.replace(bodies=spheres + (ellipsoid,)), device=device).bodies.marker_lubrication
+
+
 def _couette(body, **changes):
     """Channel of 20 dx, walls sliding at -U and +U (shear rate 2U/w, centre at rest), steady start."""
     width = 20 * DX
