@@ -21,14 +21,17 @@ def sphere_in_box(end_time=0.05):
                             time=TimeConfig(end_time=end_time, sample_interval=end_time), bodies=(sphere,))
 
 
-def test_captured_steps_replay_the_uncaptured_ones_to_the_bit(device):
-    """25 steps (two density re-initialisations, two adaptive time-step changes) replayed from
-    the captured graphs equal the launched ones bitwise; off CUDA, capture is refused."""
+@pytest.mark.parametrize("integrator", ["midpoint", "adams_bashforth3"])
+def test_captured_steps_replay_the_uncaptured_ones_to_the_bit(device, integrator):
+    """25 steps (two density re-initialisations, two adaptive time-step changes, and under
+    Adams-Bashforth the weights of a history that restarts) replayed from the captured graphs equal
+    the launched ones bitwise, under both schemes; off CUDA, capture is refused."""
+    config = sphere_in_box().replace(time=dataclasses.replace(sphere_in_box().time, integrator=integrator))
     if not wp.get_device(device).is_cuda:
         with pytest.raises(ValueError, match="capture_steps"):
-            Simulation(sphere_in_box(), device=device, capture_steps=True)
+            Simulation(config, device=device, capture_steps=True)
         return
-    runs = [Simulation(sphere_in_box(), device=device, capture_steps=capture) for capture in (False, True)]
+    runs = [Simulation(config, device=device, capture_steps=capture) for capture in (False, True)]
     for sim in runs:
         for _ in range(25):
             sim.step()
