@@ -6,6 +6,8 @@
 # tree's, and with the first tree's rates after a one-ulp move of the fluid (the round-off scale).
 # Results under $OUT: table.txt, rates.txt and throughput_K.json for tree K (0 = the first).
 #   git archive HEAD -o .devwarp/baseline.tar   # before the change, here
+# THROUGHPUT_ARGS passes further options to every tree's throughput.py (each tree must know them):
+#   THROUGHPUT_ARGS="--integrator midpoint,adams_bashforth3" bash benchmarks/gpu_before_after.sh ...
 #   bash benchmarks/gpu_before_after.sh pipe:1e6,segre_silberberg .devwarp/baseline.tar .
 #   bash benchmarks/gpu_before_after.sh pipe:1e6 .devwarp/a.tar .devwarp/b.tar .   # two steps of a change
 set -o pipefail
@@ -20,7 +22,7 @@ for source in "$@"; do
   tree=$here
   if [ "$source" != . ]; then tree=$(mktemp -d); tar -xf "$source" -C "$tree"; fi
   echo "tree $k: $source" | tee -a "$out/table.txt"
-  (cd "$tree" && PYTHONPATH=/tmp/site:$tree python benchmarks/throughput.py --device cuda:0 --cases "$cases" \
+  (cd "$tree" && PYTHONPATH=/tmp/site:$tree python benchmarks/throughput.py --device cuda:0 --cases "$cases" ${THROUGHPUT_ARGS:-} \
      --out "$out/throughput_$k.json") 2>&1 | grep -v "CUDA warning" | sed "s/^/$k: /" | tee -a "$out/table.txt"
   PYTHONPATH=/tmp/site:$tree python "$here/benchmarks/first_rates.py" --device cuda:0 --out "$rates/$k.npz"
   if [ "$k" -eq 0 ]; then
