@@ -4,7 +4,8 @@
 # as runs.tgz under $OUT for `pinch collect` and `pinch report` elsewhere. The campaigns run one
 # after another until the time budget (first argument, seconds) is spent; the store lives in
 # $PINCH_RUNS (default /tmp/pinch-runs, which a warm machine keeps between calls) and batches
-# checkpoint every minute, so a campaign cut short resumes on the next call where it stopped.
+# checkpoint every 30 s (about 1 s to write four spheres' 42 MB), so a campaign cut short resumes on the next
+# call where it stopped, having lost 15 s on average.
 # A campaign is named alone (its gpu scale) or as NAME:SCALE.
 #   bash benchmarks/gpu_campaigns_session.sh 500 poiseuille_transient cylinder_2d cylinder_2d:gpu_fine ...
 # Across sessions (a machine is held 30 minutes at most): with PINCH_STORE_OUT=1 the whole store,
@@ -46,7 +47,7 @@ for campaign in "$@"; do
   start=$SECONDS
   # SIGINT, so that the manager closes its dask cluster (no worker left on the GPU) and keeps the checkpoints
   timeout -s INT -k 30 "$left" python -m ensemble.cli run "campaigns/$name.toml" --scale "$scale" --executor dask \
-    --gpus 0 --root "$root" --checkpoint-every 60 2>&1 | grep -v "CUDA warning" | tail -6 | tee -a "$out/campaigns.txt"
+    --gpus 0 --root "$root" --checkpoint-every 30 2>&1 | grep -v "CUDA warning" | tail -6 | tee -a "$out/campaigns.txt"
   echo "$campaign: exit ${PIPESTATUS[0]} after $((SECONDS - start)) s" | tee -a "$out/campaigns.txt"
 done
 for d in "$root"/*/; do python -m ensemble.cli status "$d" 2>&1 | tail -12; done > "$out/status.txt"

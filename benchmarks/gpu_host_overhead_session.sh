@@ -4,9 +4,10 @@
 # weights (its step was host-bound), the sort's whole-record gathers, and Eq. 19's pass skipped for
 # spheres. In it: the before/after of both schemes (gpu_before_after.sh, the channel's first rates
 # compared to the bit), the four-sphere campaign's batch as the campaign steps it (throughput.py
-# campaign:...), the one-evaluation scheme at 3e4 markers with captured steps, and the captured
-# against launched tests on the GPU under both schemes. It also stashes any carried store pieces
-# (gpu_campaigns_session.sh 0). Everything under $OUT.
+# campaign:...), and cells a third of the search radius wide (--reach 3: more, smaller cells, fewer
+# candidates per neighbour; 2 is the default) under the one-evaluation scheme. It also stashes any
+# carried store pieces (gpu_campaigns_session.sh 0). About 8 minutes. Everything under $OUT. The
+# captured steps of both schemes are another call's (gpu_capture_check.sh).
 #   git archive b17c30d | ... > .devwarp/b17c30d.tar (the closing note of that session says how)
 #   bash benchmarks/gpu_host_overhead_session.sh .devwarp/b17c30d.tar
 set -o pipefail
@@ -18,7 +19,5 @@ THROUGHPUT_ARGS="--integrator midpoint,adams_bashforth3" OUT="$out" timeout 330 
   bash benchmarks/gpu_before_after.sh pipe:3e4,pipe:1e6,segre_silberberg "$base" .
 timeout 90 python benchmarks/throughput.py --device cuda:0 --cases campaign:campaigns/single_sphere.toml:gpu_settle_wendland \
   --steps 300 --out "$out/campaign.json" 2>&1 | grep -v "CUDA warning" | tee "$out/campaign.txt"
-timeout 60 python benchmarks/throughput.py --device cuda:0 --cases pipe:3e4 --integrator adams_bashforth3 --capture \
-  --out "$out/captured_ab3.json" 2>&1 | grep -v "CUDA warning" | tee "$out/captured_ab3.txt"
-PINCH_TEST_DEVICE=cuda:0 timeout 90 python -m pytest -q -p no:cacheprovider tests/solver/test_integrator.py -k captured \
-  2>&1 | tail -3 | tee "$out/pytest.txt"
+timeout 90 python benchmarks/throughput.py --device cuda:0 --cases pipe:1e6,segre_silberberg --reach 3 \
+  --integrator adams_bashforth3 --out "$out/reach3.json" 2>&1 | grep -v "CUDA warning" | tee "$out/reach3.txt"
