@@ -4,7 +4,7 @@
 # as runs.tgz under $OUT for `pinch collect` and `pinch report` elsewhere. The campaigns run one
 # after another until the time budget (first argument, seconds) is spent; the store lives in
 # $PINCH_RUNS (default /tmp/pinch-runs, which a warm machine keeps between calls) and batches
-# checkpoint every 30 s (about 1 s to write four spheres' 42 MB), so a campaign cut short resumes on the next
+# checkpoint every 30 s (about 1 s to write the four spheres' 76 MB), so a campaign cut short resumes on the next
 # call where it stopped, having lost 15 s on average.
 # A campaign is named alone (its gpu scale) or as NAME:SCALE.
 #   bash benchmarks/gpu_campaigns_session.sh 500 poiseuille_transient cylinder_2d cylinder_2d:gpu_fine ...
