@@ -197,9 +197,8 @@ class BodySystem:
         """Force and torque on every body: BCE pair forces, marker-wise and sphere lubrication."""
         cfg = self.config
         wp.launch(bk.bce_fluid_forces, dim=m.count, device=self.device, inputs=[
-            grid, m.x, m.replica, m.v, m.rho, m.pressure_over_rho2, m.mass, m.kind, m.marker_id, m.surface_depth,
-            m.boundary_omega,
-            self.geometry, params, self.bce_force, self.bce_moment])
+            grid, m.position_mass, m.replica, m.velocity_density, m.transport_pressure, m.kind, m.marker_id,
+            m.surface_depth, m.boundary_omega, self.geometry, params, self.bce_force, self.bce_moment])
         if self.marker_lubrication:
             wp.launch(lk.marker_lubrication, dim=m.count, device=self.device, inputs=[
                 grid, m.x, m.replica, m.v, m.kind, m.marker_id, self.first_bce, self.bce_body, self.shape,

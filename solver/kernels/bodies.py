@@ -11,7 +11,9 @@ import warp as wp
 
 from .arithmetic import pair_sqrt
 from .boundaries import BodyGeometry, distance_to_body
-from .neighbours import CellGrid, cell_position, nearest_image, stencil_segment
+from .loads import load_record, record_position
+from .neighbours import (MASK_WIDTH, CellGrid, cell_position, nearest_image, neighbour_mask, next_candidate,
+                         stencil_segment)
 from .sph import BODY, FLUID, SPHParams, kernel_gradient, no_slip_difference, no_slip_factor, pair_acceleration
 
 wp.set_module_options({"enable_backward": False})
@@ -68,10 +70,9 @@ def place_bce_markers(grid: CellGrid, kind: wp.array(dtype=wp.int32), marker_id:
 
 
 @wp.kernel
-def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.array(dtype=wp.int32),
-                     v: wp.array(dtype=wp.vec3),
-                     rho: wp.array(dtype=float), pressure_over_rho2: wp.array(dtype=float),
-                     mass: wp.array(dtype=float), kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
+def bce_fluid_forces(grid: CellGrid, position_mass: wp.array(dtype=wp.vec4), replica: wp.array(dtype=wp.int32),
+                     velocity_density: wp.array(dtype=wp.vec4), transport_pressure: wp.array(dtype=wp.vec4),
+                     kind: wp.array(dtype=wp.int32), marker_id: wp.array(dtype=wp.int32),
                      surface_depth: wp.array(dtype=float), boundary_omega: wp.array(dtype=wp.vec3),
                      bodies: BodyGeometry, params: SPHParams, bce_force: wp.array(dtype=wp.vec3),
                      bce_moment: wp.array(dtype=wp.vec3)):
@@ -80,19 +81,24 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arr
     of its pair, where the pair's stress acts (about the interface between marker and fluid).
 
     Each pair is evaluated with the same function and arguments as in fluid_rates, so momentum is
-    exchanged exactly.
+    exchanged exactly. Like the fluid's pair loops it reads the packed records (x, m), (v, rho) and
+    (<v>, p / rho^2) of solver.state, one load each, and tests each stencil segment's candidates
+    into a bit mask first (kernels.neighbours.neighbour_mask): few threads run this kernel (a
+    body's BCE markers), each through every candidate, so it is bound by the latency of those loads.
     """
     j = wp.tid()
     if kind[j] != BODY:
         return
     b = marker_id[j] - bodies.first_bce
     body = bodies.bce_body[b]
-    xj = x[j]
-    vj = v[j]
+    own = load_record(position_mass, j)
+    xj = record_position(own)
+    mj = own[3]
+    motion = load_record(velocity_density, j)
+    vj = record_position(motion)
+    rhoj = motion[3]
+    pj_over_rho2 = load_record(transport_pressure, j)[3]
     wj = boundary_omega[j]
-    rhoj = rho[j]
-    pj_over_rho2 = pressure_over_rho2[j]
-    mj = mass[j]
     dj = surface_depth[j]
     force = wp.vec3(0.0)
     moment = wp.vec3(0.0)
@@ -100,21 +106,25 @@ def bce_fluid_forces(grid: CellGrid, x: wp.array(dtype=wp.vec3), replica: wp.arr
     rep = replica[j]
     for s in range(grid.segments):
         seg, image = stencil_segment(grid, cp, rep, s)
-        for i in range(seg[0], seg[1]):
-            if kind[i] != FLUID:
-                continue
-            xij = x[i] - xj - image
-            r2 = wp.dot(xij, xij)
-            if r2 >= params.support * params.support:
-                continue
-            grad = kernel_gradient(xij, pair_sqrt(r2), params)
-            rhoi = rho[i]
-            beta = no_slip_factor(distance_to_body(grid, bodies, body, x[i]), dj, params)
-            vij = no_slip_difference(v[i] - vj, xij, beta, wj)
-            acc = pair_acceleration(xij, r2, grad, rhoi, pressure_over_rho2[i], vij, rhoj, pj_over_rho2, mj, params)
-            pair = acc * (-mass[i])
-            force += pair
-            moment += wp.cross(xij * 0.5, pair)
+        for start in range(seg[0], seg[1], MASK_WIDTH):
+            mask = neighbour_mask(position_mass, xj, image, start, seg[1], params.support, j)
+            while mask != wp.uint32(0):
+                i, mask = next_candidate(start, mask)
+                if kind[i] != FLUID:
+                    continue
+                fluid = load_record(position_mass, i)
+                xi = record_position(fluid)
+                xij = xi - xj - image
+                r2 = wp.dot(xij, xij)
+                grad = kernel_gradient(xij, pair_sqrt(r2), params)
+                vr = load_record(velocity_density, i)
+                beta = no_slip_factor(distance_to_body(grid, bodies, body, xi), dj, params)
+                vij = no_slip_difference(record_position(vr) - vj, xij, beta, wj)
+                acc = pair_acceleration(xij, r2, grad, vr[3], load_record(transport_pressure, i)[3], vij, rhoj,
+                                        pj_over_rho2, mj, params)
+                pair = acc * (-fluid[3])
+                force += pair
+                moment += wp.cross(xij * 0.5, pair)
     bce_force[b] = force
     bce_moment[b] = moment
 
