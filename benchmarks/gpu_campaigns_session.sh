@@ -43,11 +43,14 @@ for campaign in "$@"; do
   name=${campaign%%:*}; scale=gpu
   [ "$name" = "$campaign" ] || scale=${campaign#*:}
   left=$((deadline - SECONDS))
-  [ "$left" -gt 20 ] || { echo "$campaign: no time left" | tee -a "$out/campaigns.txt"; continue; }
+  [ "$left" -gt 90 ] || { echo "$campaign: no time left" | tee -a "$out/campaigns.txt"; continue; }
   start=$SECONDS
-  # SIGINT, so that the manager closes its dask cluster (no worker left on the GPU) and keeps the checkpoints
+  # --stop-after: the batches checkpoint and stop 45 s before the budget ends (exit 75, runs pending), the
+  # rest being for the dask cluster to close and the store to be packed; the SIGINT of timeout is the net
+  # behind it (the manager then closes its cluster and keeps the checkpoints, losing the work since the last)
   timeout -s INT -k 30 "$left" python -m ensemble.cli run "campaigns/$name.toml" --scale "$scale" --executor dask \
-    --gpus 0 --root "$root" --checkpoint-every 30 2>&1 | grep -v "CUDA warning" | tail -6 | tee -a "$out/campaigns.txt"
+    --gpus 0 --root "$root" --checkpoint-every 30 --stop-after $((left - 45)) 2>&1 | grep -v "CUDA warning" | tail -6 \
+    | tee -a "$out/campaigns.txt"
   echo "$campaign: exit ${PIPESTATUS[0]} after $((SECONDS - start)) s" | tee -a "$out/campaigns.txt"
 done
 for d in "$root"/*/; do python -m ensemble.cli status "$d" 2>&1 | tail -12; done > "$out/status.txt"

@@ -68,6 +68,10 @@ class BatchQueue(Generic[Item]):
     def __bool__(self) -> bool:
         return bool(self.single or self.groups)
 
+    def __len__(self) -> int:
+        """Items waiting."""
+        return len(self.single) + sum(len(group) for group in self.groups.values())
+
 
 def batches(queue: BatchQueue[Item], items: Iterable[Item]) -> list[list[Item]]:
     """``items`` put into ``queue`` in order, then every batch it hands out, in order."""

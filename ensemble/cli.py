@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 from .batching import GPU_BATCH_MARKERS
@@ -17,6 +18,8 @@ from .batching import GPU_BATCH_MARKERS
 #: Default wall time between checkpoints of a batch [s]: an interrupted batch redoes at most this
 #: much, and a write (about 64 bytes a marker) costs well under a percent of it.
 CHECKPOINT_SECONDS = 600.0
+#: pinch run's exit status when --stop-after left runs pending (sysexits' EX_TEMPFAIL: run it again).
+STOPPED_EXIT = 75
 
 
 class UsageError(Exception):
@@ -103,12 +106,19 @@ def _run(args: argparse.Namespace) -> int:
     store = Store.for_campaign(args.root, campaign.name)
     batch_markers = default_budget(on_gpus()) if args.batch_markers is None else args.batch_markers
     interval = args.checkpoint_every or None
+    if args.stop_after is not None and (interval is None or args.stop_after <= 0):
+        raise UsageError("--stop-after needs checkpoints (--checkpoint-every > 0) and a positive number of seconds")
+    stop_at = None if args.stop_after is None else time.time() + args.stop_after
     outcome = run_campaign(campaign, runs, store, factory, retries=args.retries, batch_markers=batch_markers,
-                           checkpoint_interval=interval)
+                           checkpoint_interval=interval, stop_at=stop_at)
     print(f"{campaign.name}: {outcome.done}/{outcome.total} done ({outcome.computed} computed now), "
           f"{outcome.failed} failed; store {store.directory}")
     if outcome.failed:
         print(f"see the errors with: pinch status {store.directory}")
+    if outcome.pending:
+        print(f"{outcome.pending} runs pending at the deadline (--stop-after), their batches checkpointed: "
+              f"run the same command to resume")
+        return STOPPED_EXIT if not outcome.failed else 1
     return 1 if outcome.failed else 0
 
 
@@ -247,6 +257,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--checkpoint-every", type=float, default=CHECKPOINT_SECONDS, metavar="SECONDS",
                      help="wall time between checkpoints of a batch in progress, from which an interrupted "
                           f"pinch run resumes it; 0: none (default: {CHECKPOINT_SECONDS:g})")
+    run.add_argument("--stop-after", type=float, default=None, metavar="SECONDS",
+                     help="for a job with a time limit: after this much wall time start no batch, and have each "
+                          "running batch write its checkpoint at its next health check and stop; its runs stay "
+                          f"pending for the next pinch run (exit status {STOPPED_EXIT} then)")
     run.set_defaults(handler=_run)
 
     status = commands.add_parser("status", help="table of a campaign's runs: states, failures and their errors")

@@ -20,6 +20,7 @@ again and resume from it; every checkpoint is deleted once the campaign is done.
 from __future__ import annotations
 
 import sys
+import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,12 +38,14 @@ from .task import Checkpointing, TaskResult
 
 @dataclass(frozen=True)
 class Outcome:
-    """How a ``pinch run`` ended: runs in the campaign, done (before and now), failed after all attempts."""
+    """How a ``pinch run`` ended: runs in the campaign, done (before and now), failed after all
+    attempts, computed now, and left pending at the deadline (stopped, or not started)."""
 
     total: int
     done: int
     failed: int
     computed: int
+    pending: int = 0
 
 
 def _say(message: str) -> None:
@@ -79,11 +82,17 @@ def result_attributes(campaign: Campaign, run: Run, summary: dict) -> dict:
 
 def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_factory: Callable[[], object],
                  retries: int = 2, say: Callable[[str], None] = _say, progress: Progress | None = None,
-                 batch_markers: int = 0, checkpoint_interval: float | None = None) -> Outcome:
+                 batch_markers: int = 0, checkpoint_interval: float | None = None,
+                 stop_at: float | None = None) -> Outcome:
     """Runs every run of ``campaign`` not yet done into ``store``, in batches of at most ``batch_markers``
     markers (0 or 1: one run per batch), each batch checkpointed every ``checkpoint_interval``
     seconds of wall time (None: never); ``executor_factory`` is called only if there is work.
-    Raises LockHeld if another manager drives the store."""
+    stop_at: a wall-clock time (``time.time()``) after which no batch starts and each batch running
+    writes its checkpoint at its next health check and stops, its runs left pending for the next
+    ``pinch run`` (a job's time limit); it needs checkpoints. Raises LockHeld if another manager
+    drives the store."""
+    if stop_at is not None and checkpoint_interval is None:
+        raise ValueError("a deadline (stop_at) needs checkpoints (checkpoint_interval) to stop at")
     store.directory.mkdir(parents=True, exist_ok=True)
     with ManagerLock(store.directory) as lock:
         if lock.stale:
@@ -115,7 +124,7 @@ def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_fac
         executor = executor_factory()
         try:
             outcome = _drive(campaign, todo, store, executor, retries, progress, done, len(runs), batch_markers,
-                             checkpoint_interval)
+                             checkpoint_interval, stop_at)
         finally:
             executor.close()
         if outcome.done == outcome.total:
@@ -124,7 +133,7 @@ def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_fac
 
 
 def _drive(campaign, todo, store, executor, retries, progress, done, total, batch_markers,
-           checkpoint_interval) -> Outcome:
+           checkpoint_interval, stop_at) -> Outcome:
     queue = run_queue(batch_markers, MarkerCounts())
     for run in todo:
         queue.put(run)
@@ -135,10 +144,14 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
     resumable: Counter = Counter()              # batch number -> its runs back in the queue after a batch-wide failure
     submitted = 0
     tries: Counter = Counter()
-    failed = computed = 0
+    failed = computed = stopped = 0
+
+    def before_deadline() -> bool:
+        return stop_at is None or time.time() < stop_at
+
     try:
-        while queue or in_flight:
-            while queue and len(batches_left) < executor.capacity():
+        while (queue and before_deadline()) or in_flight:
+            while queue and len(batches_left) < executor.capacity() and before_deadline():
                 batch = queue.take()
                 for run in batch:
                     status = store.status(run.id)
@@ -149,13 +162,18 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
                 batches_left[submitted] = sizes[submitted] = len(batch)
                 checkpoint = None
                 if checkpoint_interval is not None:
-                    checkpoint = Checkpointing(str(store.checkpoint_path([run.id for run in batch])), checkpoint_interval)
+                    checkpoint = Checkpointing(str(store.checkpoint_path([run.id for run in batch])), checkpoint_interval,
+                                               stop_at)
                     checkpoints[submitted] = checkpoint
                 submitted += 1
                 executor.submit_batch([(run.id, run.config.to_json()) for run in batch], checkpoint)
             for result in executor.wait(timeout=1.0):
                 run, number = in_flight.pop(result.run_id)
-                if _record(campaign, run, result, store):
+                if result.stopped:
+                    _leave_pending(store, run.id, result.summary)
+                    stopped += 1
+                    resumable[number] += 1
+                elif _record(campaign, run, result, store):
                     done += 1
                     computed += 1
                 elif tries[run.id] <= retries and not result.diverged:
@@ -178,7 +196,15 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
         raise
     finally:
         progress.finish()
-    return Outcome(total=total, done=done, failed=failed, computed=computed)
+    return Outcome(total=total, done=done, failed=failed, computed=computed, pending=stopped + len(queue))
+
+
+def _leave_pending(store: Store, run_id: str, summary: dict) -> None:
+    """A run whose batch stopped at the deadline: pending, with how far it came."""
+    status = store.status(run_id)
+    _apply(status, summary)
+    status.state, status.error = "pending", None
+    store.set_status(run_id, status)
 
 
 def _record(campaign: Campaign, run: Run, result: TaskResult, store: Store) -> bool:

@@ -25,10 +25,13 @@ DEVICE_VARIABLE = "PINCH_DEVICE"
 
 @dataclass(frozen=True)
 class Checkpointing:
-    """Where a batch keeps its checkpoint (a path the worker can write) and the wall time between writes [s]."""
+    """Where a batch keeps its checkpoint (a path the worker can write), the wall time between writes
+    [s], and stop_at: a wall-clock time (``time.time()``) at which the batch writes it and stops,
+    its runs to be resumed by a later ``pinch run`` (None: no deadline)."""
 
     path: str
     interval: float
+    stop_at: float | None = None
 
 
 @dataclass
@@ -37,6 +40,8 @@ class TaskResult:
 
     diverged: the error is the run's own (its replica diverged), not one of its whole batch; then
     ``dataset`` holds its samples up to the divergence (SimulationDiverged.samples).
+    stopped: the batch stopped at its deadline (Checkpointing.stop_at) with its checkpoint written;
+    neither dataset nor error: the run is to be resumed.
     """
 
     run_id: str
@@ -44,6 +49,7 @@ class TaskResult:
     error: str | None = None
     summary: dict[str, Any] = field(default_factory=dict)
     diverged: bool = False
+    stopped: bool = False
 
 
 def describe_error(exc: BaseException) -> str:
@@ -75,7 +81,7 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
     try:
         import warp
 
-        from solver import BatchedSimulation, CheckpointMismatch, SimulationConfig, SimulationDiverged
+        from solver import BatchedSimulation, CheckpointMismatch, SimulationConfig, SimulationDiverged, StoppedAtDeadline
 
         sim = BatchedSimulation([SimulationConfig.from_json(config_json) for _, config_json in items], device=device)
         shared.update(device=sim.device, device_name=warp.get_device(sim.device).name)
@@ -88,7 +94,13 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
                     sim.load_checkpoint(checkpoint.path)
                 except CheckpointMismatch:
                     os.remove(checkpoint.path)
-            outcomes = sim.run(checkpoint=checkpoint.path, checkpoint_interval=checkpoint.interval)
+            try:
+                outcomes = sim.run(checkpoint=checkpoint.path, checkpoint_interval=checkpoint.interval,
+                                   stop_at=checkpoint.stop_at)
+            except StoppedAtDeadline as stop:
+                summary = {**shared, "simulated_time": stop.time, "steps": stop.step, "restarts": sim.restarts}
+                return [TaskResult(run_id, summary={**summary, "markers": n}, stopped=True)
+                        for (run_id, _), n in zip(items, markers)]
         start -= sim.previous_wall_time
         shared["restarts"] = sim.restarts
     except Exception as exc:  # noqa: BLE001 - any failure of a batch is recorded for each of its runs, never raised

@@ -22,11 +22,13 @@ from .config import (
 )
 from .checkpoint import CheckpointMismatch
 from .dimensionless import body_force_for_reynolds, laminar_max_velocity, laminar_mean_velocity, reynolds_number
-from .simulation import BatchedSimulation, Simulation, SimulationDiverged, batch_key, checkpoint_datasets, checkpoint_progress
+from .simulation import (BatchedSimulation, Simulation, SimulationDiverged, StoppedAtDeadline, batch_key,
+                         checkpoint_datasets, checkpoint_progress)
 
 __all__ = [
     "BodyConfig", "BoxDomain", "ChannelDomain", "DuctDomain", "FluidConfig", "HealthConfig", "PipeDomain",
-    "SimulationConfig", "TimeConfig", "Simulation", "SimulationDiverged", "BatchedSimulation", "batch_key",
+    "SimulationConfig", "TimeConfig", "Simulation", "SimulationDiverged", "StoppedAtDeadline", "BatchedSimulation",
+    "batch_key",
     "CheckpointMismatch", "checkpoint_datasets", "checkpoint_progress",
     "body_force_for_reynolds", "laminar_max_velocity", "laminar_mean_velocity", "reynolds_number",
 ]

@@ -47,6 +47,16 @@ class SimulationDiverged(RuntimeError):
         self.samples = None
 
 
+class StoppedAtDeadline(RuntimeError):
+    """BatchedSimulation.run reached its ``stop_at`` wall-clock time and stopped, its checkpoint
+    written at that step: loading the checkpoint goes on from there. Carries the time [s] and step."""
+
+    def __init__(self, time: float, step: int):
+        super().__init__(f"stopped at its deadline at t = {time:.6g} s (step {step}), checkpoint written")
+        self.time = time
+        self.step = step
+
+
 @dataclass(frozen=True)
 class StepLimits:
     """Stability limits of the time step for the current state [s] (paper section 2.5)."""
@@ -336,7 +346,8 @@ class BatchedSimulation:
         return bulk_velocity(state["mass"][fluid], state["v"][fluid, 0], displaced, body_vx)
 
     def run(self, observer: Callable[["BatchedSimulation"], None] | None = None, *,
-            checkpoint: str | os.PathLike | None = None, checkpoint_interval: float = 600.0) -> list:
+            checkpoint: str | os.PathLike | None = None, checkpoint_interval: float = 600.0,
+            stop_at: float | None = None) -> list:
         """Advances every replica to the end time, sampling every ``sample_interval``.
 
         Returns, per config, its dataset or the SimulationDiverged that stopped it (with its
@@ -345,18 +356,27 @@ class BatchedSimulation:
         a file to write the whole state to (``save_checkpoint``) at the first health check after
         every ``checkpoint_interval`` seconds of wall time; ``load_checkpoint`` resumes from it.
         A run resumed from a checkpoint counts the steps and stepping time of every session.
+        stop_at: a wall-clock time (``time.time()``, s since the epoch), for a job with a time
+        limit: at the first health check after it the checkpoint is written and StoppedAtDeadline
+        raised, so that nothing since the last checkpoint is lost; it needs ``checkpoint``.
         """
+        if stop_at is not None and checkpoint is None:
+            raise ValueError("run(stop_at=...) needs a checkpoint to write when it stops")
         end = self.config.time.end_time
         start = last_save = wallclock.perf_counter()
         control = self.config.time.control_interval
         for target in self._sample_times()[self.samples_taken:]:
             while target - self.time > 1e-9 * end and self.running():
                 self.step(min(self.dt, target - self.time))
-                if (checkpoint is not None and self.step_count % control == 0
-                        and wallclock.perf_counter() - last_save >= checkpoint_interval):
+                if checkpoint is None or self.step_count % control != 0:
+                    continue
+                stopping = stop_at is not None and wallclock.time() >= stop_at
+                if stopping or wallclock.perf_counter() - last_save >= checkpoint_interval:
                     wp.synchronize_device(self.device)
                     self.save_checkpoint(checkpoint, wall_time=self.previous_wall_time + wallclock.perf_counter() - start)
                     last_save = wallclock.perf_counter()
+                if stopping:
+                    raise StoppedAtDeadline(self.time, self.step_count)
             if not self.running():
                 break
             self.time = max(self.time, target)

@@ -29,12 +29,12 @@ def quiet(_message: str) -> None:
     pass
 
 
-def run(path, root, factory, retries=2, scale=None, batch_markers=0, checkpoint_interval=None):
+def run(path, root, factory, retries=2, scale=None, batch_markers=0, checkpoint_interval=None, stop_at=None):
     campaign = load_campaign(path, scale)
     runs = expand(campaign)
     store = Store.for_campaign(root, campaign.name)
     return run_campaign(campaign, runs, store, factory, retries=retries, say=quiet, batch_markers=batch_markers,
-                        checkpoint_interval=checkpoint_interval), store, runs
+                        checkpoint_interval=checkpoint_interval, stop_at=stop_at), store, runs
 
 
 def datasets(store, runs):
@@ -380,3 +380,40 @@ def test_runs_go_to_a_cluster_someone_else_started(tiny, tmp_path):
     for r in expand(load_campaign(path)):
         s = store.status(r.id)
         assert (s.state, s.device) == ("done", "cpu")  # no $PINCH_DEVICE there: the worker's first GPU, else its CPU
+
+
+def test_a_deadline_stops_the_batch_at_a_checkpoint_and_the_next_run_finishes_it_exactly(tiny, tmp_path):
+    """pinch run --stop-after: the running batch writes its checkpoint at the first health check past
+    the deadline and stops, its runs pending (exit status 75); no batch starts after it; the next
+    pinch run resumes the batch (restarts = 1) and stores exactly the results of a run never stopped."""
+    path = tiny(replicas=2, end_time=2.0, sample_interval=0.5)
+    campaign = load_campaign(path)
+    runs = expand(campaign)
+    _, reference, _ = run(path, tmp_path / "reference", lambda: LocalExecutor(device="cpu"), batch_markers=10**6)
+    root = tmp_path / "store"
+    store = Store.for_campaign(root, "tiny")
+    options = ("--root", str(root), "--device", "cpu", "--batch-markers", str(10**6))
+    stopped = pinch("run", str(path), *options, "--stop-after", "3", "--checkpoint-every", "1e9")
+    out, err = stopped.communicate(timeout=300)
+    assert stopped.returncode == 75, err
+    assert "2 runs pending at the deadline" in out
+    assert not any(store.has_result(r.id) for r in runs), "the batch finished before the deadline: make the runs longer"
+    assert {store.status(r.id).state for r in runs} == {"pending"}
+    assert store.checkpoint_path([r.id for r in runs]).exists()
+
+    outcome, _, _ = run(path, root, lambda: LocalExecutor(device="cpu"), batch_markers=10**6,
+                        checkpoint_interval=1e9, stop_at=time.time() - 1.0)
+    assert (outcome.done, outcome.computed, outcome.pending) == (0, 0, 2), "past the deadline no batch starts"
+
+    again = pinch("run", str(path), *options)
+    _, err = again.communicate(timeout=300)
+    assert again.returncode == 0, err
+    resumed, expected = datasets(store, runs), datasets(reference, runs)
+    for r in runs:
+        a, b = resumed[r.id], expected[r.id]
+        for name in b.variables:
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+        assert (a.attrs["restarts"], a.attrs["steps"]) == (1, b.attrs["steps"])
+    bad = pinch("run", str(path), *options, "--stop-after", "10", "--checkpoint-every", "0")
+    _, err = bad.communicate(timeout=120)
+    assert bad.returncode != 0 and "--stop-after needs checkpoints" in err

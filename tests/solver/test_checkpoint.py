@@ -1,12 +1,13 @@
 """Checkpoints: a batch interrupted mid-run and resumed from its checkpoint ends exactly as the same
 batch run without interruption; a checkpoint of other runs is refused."""
 
+import time
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from solver import BatchedSimulation, CheckpointMismatch, SimulationDiverged, TimeConfig
+from solver import BatchedSimulation, CheckpointMismatch, SimulationDiverged, StoppedAtDeadline, TimeConfig
 
 from .test_batch import DX, assert_same_run, channel, sphere
 
@@ -91,3 +92,27 @@ def test_a_lone_simulation_resumes_from_its_checkpoint(device, tmp_path):
     result = resumed.run()
     assert_same_run(result, expected)
     assert result.attrs["restarts"] == 1 and result.attrs["steps"] == expected.attrs["steps"]
+
+
+def test_a_batch_stopped_at_its_deadline_checkpoints_there_and_resumes_bit_for_bit(device, tmp_path):
+    """With stop_at already past, the batch stops at its first health check, the checkpoint written
+    at that very step (a job's time limit loses nothing); resumed, it ends as the batch run
+    through. Without a checkpoint to write, stop_at is refused."""
+    configs, reference = batch(device, "adams_bashforth3")
+    expected = reference.run()
+    path = tmp_path / "batch.npz"
+    _, first = batch(device, "adams_bashforth3")
+    with pytest.raises(ValueError, match="needs a checkpoint"):
+        first.run(stop_at=time.time())
+    with pytest.raises(StoppedAtDeadline) as stopped:
+        first.run(checkpoint=path, checkpoint_interval=1e9, stop_at=time.time())
+    control = configs[0].time.control_interval
+    assert stopped.value.step == control
+    resumed = BatchedSimulation(configs, device=device)
+    resumed.load_checkpoint(path)
+    assert resumed.step_count == control
+    results = resumed.run()
+    for r in (0, 2):
+        assert_same_run(results[r], expected[r])
+        assert results[r].attrs["steps"] == expected[r].attrs["steps"]
+    assert isinstance(results[1], SimulationDiverged) and results[1].step == expected[1].step
