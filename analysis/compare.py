@@ -357,11 +357,14 @@ def compare_distribution(distribution: xr.Dataset, reference: Reference, domain_
 
 def compare_inner_annulus(groups: list[tuple[object, Equilibrium, dict]], reference: Reference) -> list[dict]:
     """For each group of runs (value, equilibrium, conditions) and each onset row of matching a/R: is an inner annulus
-    expected (Re above the onset) and was one found (two or more annuli)?"""
+    expected (Re above the onset) and was one found (two or more annuli)? Only settled bodies test it
+    (``Equilibrium.settled``): bodies still migrating from either side stand apart as two "annuli" too, so
+    where they have not settled ``agrees`` is None and ``not_settled_because`` says why."""
     if reference.kind != "inner_annulus_onset":
         raise ValueError(f"{reference.path}: compare_inner_annulus needs an inner_annulus_onset data set")
     checks = []
     for value, equilibrium, conditions in groups:
+        settled, why = equilibrium.settled()
         for row in _rows(reference):
             size_only = {k: row.get(k, np.nan) for k in ("size_ratio", "size_ratio_min", "size_ratio_max")}
             ok, reason = matches(size_only, conditions)
@@ -372,5 +375,6 @@ def compare_inner_annulus(groups: list[tuple[object, Equilibrium, dict]], refere
                            "figure_or_table": row["figure_or_table"], "group": value, "reynolds_number": reynolds,
                            "onset_reynolds_number": float(row["reynolds_number"]), "applies": ok, "reason": reason,
                            "inner_annulus_expected": expected, "inner_annulus_found": found,
-                           "agrees": (expected == found) if ok and expected is not None else None})
+                           "settled": settled, "not_settled_because": why,
+                           "agrees": (expected == found) if ok and expected is not None and settled else None})
     return checks

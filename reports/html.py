@@ -189,10 +189,11 @@ def _comparison_section(metrics: dict) -> str:
     if applied:
         rows = [[c["group"], _named(c), sources.cite(c["source"]), c["figure_or_table"], c["reynolds_number"],
                  c["onset_reynolds_number"], _yes_no(c["inner_annulus_expected"]), _yes_no(c["inner_annulus_found"]),
-                 _yes_no(c["agrees"])] for c in applied]
-        parts.append("<h3>Inner annulus</h3>" + _table(["runs", "reference", "source", "figure/table", "Re",
-                                                        "onset Re", "expected", "found", "agrees"], rows,
-                                                       numeric={4, 5}))
+                 _yes_no(c["agrees"]), _settled(c)] for c in applied]
+        parts.append("<h3>Inner annulus</h3><p>Tested only where the bodies have settled: bodies still migrating "
+                     "from both sides stand apart as two groups too.</p>"
+                     + _table(["runs", "reference", "source", "figure/table", "Re", "onset Re", "expected", "found",
+                               "agrees", "settled"], rows, numeric={4, 5}))
     trajectories = comparisons.get("trajectory", [])
     if trajectories:
         rows = [[c["run_id"], c["body"], _named(c), sources.cite(c["source"]), c["figure_or_table"], c["release"],

@@ -12,7 +12,8 @@ from .test_equilibrium import planted
 
 
 def settled(position, rng, runs=40, spread=0.01):
-    return equilibrium_from_positions(planted(rng, runs, [(position, 1.0)], spread=spread), resamples=500)
+    positions = planted(rng, runs, [(position, 1.0)], spread=spread)
+    return equilibrium_from_positions(positions, drift=np.zeros_like(positions), resamples=500)
 
 
 def test_equilibrium_against_segre_silberberg():
@@ -146,8 +147,11 @@ def test_total_variation_band_brackets_a_noisy_estimate(tmp_path):
 
 
 def test_inner_annulus_check():
+    """Two settled annuli at Re 800 and one at Re 300 agree with the onsets (650, 772); two groups of
+    bodies still drifting (from releases on either side) test nothing, and say why."""
     rng = np.random.default_rng(5)
-    two = equilibrium_from_positions(planted(rng, 40, [(0.45, 0.3), (0.7, 0.7)]), resamples=300)
+    positions = planted(rng, 40, [(0.45, 0.3), (0.7, 0.7)])
+    two = equilibrium_from_positions(positions, drift=np.zeros_like(positions), resamples=300)
     one = settled(0.62, rng)
     onset = load_reference("inner_annulus_onset")
     checks = compare_inner_annulus([(800.0, two, {"reynolds_number": 800.0, "size_ratio": 0.11}),
@@ -155,6 +159,10 @@ def test_inner_annulus_check():
     applied = [(c["group"], c["label"], c["agrees"]) for c in checks if c["applies"]]
     assert applied == [(800.0, "Matas et al. 2004 (experiment)", True), (800.0, "Pazouki & Negrut (LL SPH)", True),
                        (300.0, "Matas et al. 2004 (experiment)", True), (300.0, "Pazouki & Negrut (LL SPH)", True)]
+    drifting = equilibrium_from_positions(positions, drift=np.full_like(positions, 0.05), resamples=300)
+    checks = compare_inner_annulus([(60.0, drifting, {"reynolds_number": 60.0, "size_ratio": 0.1})], onset)
+    assert checks and all(c["inner_annulus_found"] and c["agrees"] is None and not c["settled"] for c in checks)
+    assert all("drift" in c["not_settled_because"] for c in checks)
 
 
 def _pan_glowinski():

@@ -9,7 +9,8 @@ from tests.analysis.synthetic import held_run, mean_velocity, migrating, run_dat
 
 
 def pipe_sweep(root, *, replicas=8, analysis=None):
-    """Re 60: every body settles at r/R = 0.6; Re 800: 70% at 0.7, 30% on an inner annulus at 0.45. One failed run."""
+    """Re 60: every body settles at r/R = 0.6; Re 800: 70% at 0.7, 30% on an inner annulus at 0.45; settled by the
+    report's criterion (analysis.equilibrium). One failed run."""
     rng = np.random.default_rng(60)
     runs = []
     for reynolds in (60.0, 800.0):
@@ -20,7 +21,7 @@ def pipe_sweep(root, *, replicas=8, analysis=None):
             start = uniform_disc(rng, bodies, 0.88)
             target = np.full(bodies, 0.6) if reynolds < 100 else np.where(rng.uniform(size=bodies) < 0.3, 0.45, 0.7)
             lateral, travel = migrating(times, start, target, times[-1] / 6, V)
-            lateral = lateral + rng.normal(0, 0.003, lateral.shape)
+            lateral = lateral + rng.normal(0, 0.001, lateral.shape)  # settled by the report's drift criterion (0.005)
             runs.append({"dataset": run_dataset(times, lateral, travel, reynolds=reynolds, seed=len(runs)),
                          "parameters": {"base.reynolds": reynolds}})
     runs.append({"dataset": None, "state": "failed", "error": "SimulationDiverged: density deviation 0.21 at t = 0.3 s",
