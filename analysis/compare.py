@@ -105,7 +105,8 @@ class _Comparison:
 
 @dataclass(frozen=True)
 class EquilibriumComparison(_Comparison):
-    """A simulated stable position set against one reference value."""
+    """A simulated stable position set against one reference value; ``settled``: whether the bodies on
+    the annulus compared have settled (``Equilibrium.annulus_settled``), and if not why not."""
 
     reference_value: float
     annulus: int
@@ -266,7 +267,6 @@ def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditio
     if reference.kind == "lift_profile":
         rows = [rows[0] | {column: lift_zero_crossing(reference), "label": f"{rows[0]['label']}, zero crossing"}]
     compared, unmatched = [], []
-    settled, why = equilibrium.settled()
     for row in rows:
         ok, reason = matches(row, conditions)
         if not ok or not equilibrium.annuli:
@@ -275,6 +275,7 @@ def compare_equilibrium(equilibrium: Equilibrium, reference: Reference, conditio
         value = float(row[column])
         facing, mirrored = _facing(equilibrium.annuli, value, domain_kind)
         nearest, position, low, high = min(facing, key=lambda f: abs(f[1] - value))
+        settled, why = equilibrium.annulus_settled(nearest)
         compared.append(EquilibriumComparison(
             reference=reference.name, label=row["label"], source=row["source"], figure_or_table=row["figure_or_table"],
             reference_value=value, annulus=nearest, simulated=position, low=low, high=high,

@@ -40,7 +40,8 @@ MIN_SETTLING_DISTANCE = 0.08
 @dataclass(frozen=True)
 class Annulus:
     """One stable position and the fraction of all bodies on it, with bands; its spread (std), the bodies
-    more likely on it than not, and the runs they are in."""
+    more likely on it than not, the runs they are in, and the SETTLED_SHARE quantile of those bodies'
+    drift across the window (NaN without drifts)."""
 
     position: float
     position_low: float
@@ -51,6 +52,7 @@ class Annulus:
     spread: float
     bodies: int
     runs: int
+    settling_drift: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -74,8 +76,16 @@ class Equilibrium:
 
     def settled(self) -> tuple[bool, str]:
         """Whether the bodies have settled (module docstring), and if not, why not."""
-        if not np.isfinite(self.settling_drift) or self.settling_drift > SETTLED_DRIFT:
-            return False, (f"{SETTLED_SHARE:.0%} of the bodies drift by up to {self.settling_drift:.3g} across the "
+        return self._settled(self.settling_drift, "the bodies")
+
+    def annulus_settled(self, index: int) -> tuple[bool, str]:
+        """Whether the bodies on annulus ``index`` have settled, and if not, why not: an annulus can be
+        an equilibrium while bodies elsewhere (released on the other side of it) are still on their way."""
+        return self._settled(self.annuli[index].settling_drift, f"the bodies on annulus {index + 1}")
+
+    def _settled(self, drift: float, whose: str) -> tuple[bool, str]:
+        if not np.isfinite(drift) or drift > SETTLED_DRIFT:
+            return False, (f"{SETTLED_SHARE:.0%} of {whose} drift by up to {drift:.3g} across the "
                            f"last {self.window:g} of the runs, more than {SETTLED_DRIFT:g}")
         if np.isfinite(self.distance_reached) and self.distance_reached < MIN_SETTLING_DISTANCE:
             return False, (f"the bodies travelled at most L = {self.distance_reached:.3g}, short of "
@@ -141,20 +151,26 @@ def equilibrium_from_positions(positions, *, window: float = float("nan"), drift
                                            resamples=resamples, seed=seed)
     # a body belongs to an annulus when it is more likely on it than not
     belongs = [(share[..., j] > 0.5) for j in range(k)]
+    drift = np.asarray(drift, float) if drift is not None else np.array([np.nan])
     annuli = tuple(
         Annulus(position=float(band.estimate[j]), position_low=float(band.low[j]), position_high=float(band.high[j]),
                 fraction=float(band.estimate[k + j]), fraction_low=float(band.low[k + j]),
                 fraction_high=float(band.high[k + j]), spread=float(mixture.spreads[j]),
-                bodies=int(belongs[j].sum()), runs=int(belongs[j].any(axis=1).sum()))
+                bodies=int(belongs[j].sum()), runs=int(belongs[j].any(axis=1).sum()),
+                settling_drift=_drift_quantile(drift[belongs[j]] if drift.shape == positions.shape else drift))
         for j in range(k))
-    drift = np.asarray(drift, float) if drift is not None else np.array([np.nan])
     between = 1 - sum(a.fraction for a in annuli)
     return Equilibrium(annuli=annuli, between=float(between if between > 1e-9 else 0.0), bodies=int(finite.sum()),
                        runs=int(finite.any(axis=1).sum()), window=window,
                        median_drift=float(np.nanmedian(np.abs(drift))) if np.isfinite(drift).any() else float("nan"),
-                       settling_drift=float(np.nanquantile(np.abs(drift), SETTLED_SHARE)) if np.isfinite(drift).any()
-                       else float("nan"),
+                       settling_drift=_drift_quantile(drift),
                        confidence=confidence, method=method, lateral_label=lateral_label)
+
+
+def _drift_quantile(drift: np.ndarray) -> float:
+    """The SETTLED_SHARE quantile of |drift| over the bodies that have one (NaN if none)."""
+    drift = np.abs(np.asarray(drift, float))
+    return float(np.nanquantile(drift, SETTLED_SHARE)) if np.isfinite(drift).any() else float("nan")
 
 
 def equilibrium(ds: xr.Dataset, *, window: float = 0.25, confidence: float = 0.95, method: str = "bca",

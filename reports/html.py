@@ -166,8 +166,9 @@ def _comparison_section(metrics: dict) -> str:
                  c["relative_difference"], c["difference_over_half_width"], _yes_no(c["mirrored"]),
                  _yes_no(c["inside"]), _settled(c)]
                 for c in comparisons["equilibrium"]]
-        parts.append("<h3>Stable position</h3><p>A comparison tests an equilibrium only where the bodies have "
-                     "settled; where they have not, the late-time positions are where the runs stopped. The "
+        parts.append("<h3>Stable position</h3><p>A comparison tests an equilibrium only where the bodies on the "
+                     "annulus compared have settled; where they have not, the late-time positions are where the "
+                     "runs stopped. The "
                      "difference is given relative to the reference value and over the half width (pipe radius, "
                      "half the channel width), the paper's measure in its Table 2. In a channel, runs that found no "
                      "stable position on a reference's side of the centreline are compared with it mirrored "

@@ -246,3 +246,22 @@ def test_a_held_body_at_the_trajectory_start_is_not_compared(tmp_path):
                                             "parameters": {}}]))
     compared, [missed] = compare_trajectory(ds, reference)
     assert not compared and "no free body" in missed["reason"]
+
+
+def test_a_settled_annulus_is_tested_while_bodies_released_across_it_still_drift():
+    """Half the runs' spheres have settled at 0.67 (no drift), the others are still rising from 0.3
+    (drift 0.07): the comparison with Segre & Silberberg's 0.6 is of the settled annulus, a test it
+    fails; the group as a whole has not settled, so it claims no inner annulus."""
+    rng = np.random.default_rng(3)
+    positions = planted(rng, 40, [(0.42, 0.5), (0.67, 0.5)], spread=0.005)
+    drift = np.where(positions < 0.55, 0.07, 0.0)
+    eq = equilibrium_from_positions(positions, drift=drift, resamples=300)
+    assert [round(a.position, 2) for a in eq.annuli] == [0.42, 0.67]
+    assert not eq.settled()[0] and not eq.annulus_settled(0)[0] and eq.annulus_settled(1) == (True, "")
+    [hit], _ = compare_equilibrium(eq, load_reference("segre_silberberg_equilibrium"),
+                                   {"reynolds_number": 60.0, "size_ratio": 0.1}, "pipe")
+    assert (hit.annulus, hit.settled, hit.inside) == (1, True, False)
+    assert hit.difference == pytest.approx(0.07, abs=0.005)
+    checks = compare_inner_annulus([(60.0, eq, {"reynolds_number": 60.0, "size_ratio": 0.1})],
+                                   load_reference("inner_annulus_onset"))
+    assert checks and all(c["agrees"] is None for c in checks)
