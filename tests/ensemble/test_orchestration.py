@@ -166,6 +166,20 @@ def test_killed_manager_resumes_without_recomputing_or_partial_files(tiny, tmp_p
         assert (after.st_ino, after.st_mtime_ns) == (before.st_ino, before.st_mtime_ns)
 
 
+def resume_as_the_reference(path, options, store, reference, runs):
+    """pinch run again with ``options``: the batch resumes once from its checkpoint and stores exactly the
+    results of the uninterrupted ``reference`` store."""
+    again = pinch("run", str(path), *options)
+    _, err = again.communicate(timeout=300)
+    assert again.returncode == 0, err
+    resumed, expected = datasets(store, runs), datasets(reference, runs)
+    for r in runs:
+        a, b = resumed[r.id], expected[r.id]
+        for name in b.variables:
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+        assert (a.attrs["restarts"], b.attrs["restarts"], a.attrs["steps"]) == (1, 0, b.attrs["steps"])
+
+
 def test_an_interrupted_batch_resumes_from_its_checkpoint_with_the_uninterrupted_results(tiny, tmp_path):
     """The manager is killed once its batch of two has written a checkpoint; the next pinch run
     resumes the batch from it (restarts = 1) and stores exactly the results of a run never
@@ -186,15 +200,8 @@ def test_an_interrupted_batch_resumes_from_its_checkpoint_with_the_uninterrupted
     table = status_table(store, store.manifest()["runs"])
     assert f"{checkpoint.name}: 2 runs (0 failed) at t = " in table and "of 2 s, step " in table
 
-    again = pinch("run", str(path), *options)
-    _, err = again.communicate(timeout=300)
-    assert again.returncode == 0, err
-    resumed, expected = datasets(store, runs), datasets(reference, runs)
+    resume_as_the_reference(path, options, store, reference, runs)
     for r in runs:
-        a, b = resumed[r.id], expected[r.id]
-        for name in b.variables:
-            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
-        assert (a.attrs["restarts"], b.attrs["restarts"], a.attrs["steps"]) == (1, 0, b.attrs["steps"])
         s = store.status(r.id)
         assert (s.state, s.attempts, s.restarts) == ("done", 2, 1)
     assert not list(checkpoint.parent.iterdir())
@@ -405,15 +412,7 @@ def test_a_deadline_stops_the_batch_at_a_checkpoint_and_the_next_run_finishes_it
                         checkpoint_interval=1e9, stop_at=time.time() - 1.0)
     assert (outcome.done, outcome.computed, outcome.pending) == (0, 0, 2), "past the deadline no batch starts"
 
-    again = pinch("run", str(path), *options)
-    _, err = again.communicate(timeout=300)
-    assert again.returncode == 0, err
-    resumed, expected = datasets(store, runs), datasets(reference, runs)
-    for r in runs:
-        a, b = resumed[r.id], expected[r.id]
-        for name in b.variables:
-            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
-        assert (a.attrs["restarts"], a.attrs["steps"]) == (1, b.attrs["steps"])
+    resume_as_the_reference(path, options, store, reference, runs)
     bad = pinch("run", str(path), *options, "--stop-after", "10", "--checkpoint-every", "0")
     _, err = bad.communicate(timeout=120)
     assert bad.returncode != 0 and "--stop-after needs checkpoints" in err
