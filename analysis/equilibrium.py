@@ -151,13 +151,13 @@ def equilibrium_from_positions(positions, *, window: float = float("nan"), drift
                                            resamples=resamples, seed=seed)
     # a body belongs to an annulus when it is more likely on it than not
     belongs = [(share[..., j] > 0.5) for j in range(k)]
-    drift = np.asarray(drift, float) if drift is not None else np.array([np.nan])
+    drift = np.full(positions.shape, np.nan) if drift is None else np.asarray(drift, float)   # (run, body)
     annuli = tuple(
         Annulus(position=float(band.estimate[j]), position_low=float(band.low[j]), position_high=float(band.high[j]),
                 fraction=float(band.estimate[k + j]), fraction_low=float(band.low[k + j]),
                 fraction_high=float(band.high[k + j]), spread=float(mixture.spreads[j]),
                 bodies=int(belongs[j].sum()), runs=int(belongs[j].any(axis=1).sum()),
-                settling_drift=_drift_quantile(drift[belongs[j]] if drift.shape == positions.shape else drift))
+                settling_drift=_drift_quantile(drift[belongs[j]]))
         for j in range(k))
     between = 1 - sum(a.fraction for a in annuli)
     return Equilibrium(annuli=annuli, between=float(between if between > 1e-9 else 0.0), bodies=int(finite.sum()),

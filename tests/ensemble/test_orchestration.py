@@ -166,6 +166,16 @@ def test_killed_manager_resumes_without_recomputing_or_partial_files(tiny, tmp_p
         assert (after.st_ino, after.st_mtime_ns) == (before.st_ino, before.st_mtime_ns)
 
 
+def two_run_batch(tiny, tmp_path):
+    """A campaign of two runs long enough to be stopped mid-way (one batch), its uninterrupted results in
+    a reference store, and the empty store to run it into: (path, runs, reference, root, store)."""
+    path = tiny(replicas=2, end_time=2.0, sample_interval=0.5)
+    runs = expand(load_campaign(path))
+    _, reference, _ = run(path, tmp_path / "reference", lambda: LocalExecutor(device="cpu"), batch_markers=10**6)
+    root = tmp_path / "store"
+    return path, runs, reference, root, Store.for_campaign(root, "tiny")
+
+
 def resume_as_the_reference(path, options, store, reference, runs):
     """pinch run again with ``options``: the batch resumes once from its checkpoint and stores exactly the
     results of the uninterrupted ``reference`` store."""
@@ -184,12 +194,7 @@ def test_an_interrupted_batch_resumes_from_its_checkpoint_with_the_uninterrupted
     """The manager is killed once its batch of two has written a checkpoint; the next pinch run
     resumes the batch from it (restarts = 1) and stores exactly the results of a run never
     interrupted; no checkpoint is left behind."""
-    path = tiny(replicas=2, end_time=2.0, sample_interval=0.5)
-    campaign = load_campaign(path)
-    runs = expand(campaign)
-    _, reference, _ = run(path, tmp_path / "reference", lambda: LocalExecutor(device="cpu"), batch_markers=10**6)
-    root = tmp_path / "store"
-    store = Store.for_campaign(root, "tiny")
+    path, runs, reference, root, store = two_run_batch(tiny, tmp_path)
     checkpoint = store.checkpoint_path([r.id for r in runs])
     options = ("--root", str(root), "--device", "cpu", "--batch-markers", str(10**6), "--checkpoint-every", "1e-6")
     manager = pinch("run", str(path), *options)
@@ -393,12 +398,7 @@ def test_a_deadline_stops_the_batch_at_a_checkpoint_and_the_next_run_finishes_it
     """pinch run --stop-after: the running batch writes its checkpoint at the first health check past
     the deadline and stops, its runs pending (exit status 75); no batch starts after it; the next
     pinch run resumes the batch (restarts = 1) and stores exactly the results of a run never stopped."""
-    path = tiny(replicas=2, end_time=2.0, sample_interval=0.5)
-    campaign = load_campaign(path)
-    runs = expand(campaign)
-    _, reference, _ = run(path, tmp_path / "reference", lambda: LocalExecutor(device="cpu"), batch_markers=10**6)
-    root = tmp_path / "store"
-    store = Store.for_campaign(root, "tiny")
+    path, runs, reference, root, store = two_run_batch(tiny, tmp_path)
     options = ("--root", str(root), "--device", "cpu", "--batch-markers", str(10**6))
     stopped = pinch("run", str(path), *options, "--stop-after", "3", "--checkpoint-every", "1e9")
     out, err = stopped.communicate(timeout=300)
