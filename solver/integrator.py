@@ -29,12 +29,13 @@ launches), not by the GPU. The time step (and the Adams-Bashforth weights) live 
 so one graph serves every time step; there are two graphs, a step with the density
 re-initialisation and one without. The graphs replay the same kernels with the same arguments, and
 on an H200 (2026-12-21, benchmarks/gpu_step_capture_session.sh) a captured run was the launched one
-to the bit (tests/solver/test_integrator.py and test_driving.py, midpoint rule). Captured, a step
-of 3e4 markers took 0.93 ms instead of 1.72, of 1e6 markers 5.52 instead of 5.67
-(reports/benchmarks/h200_captured_steps_daeac73.json). Capture stays off by default: campaigns pack
-their runs into batches of up to 4e6 markers, where it gains 2-3%, and the Adams-Bashforth scheme
-and a resumed run have not been compared captured on a GPU. Warp's capture on a CPU (1.19-1.20) misplaces strided views such as the packed
-records' parts, so steps are captured on CUDA devices only.
+to the bit (tests/solver/test_integrator.py and test_driving.py; the Adams-Bashforth scheme's on
+2026-12-22). Captured, a step of 3e4 markers took 0.93 ms instead of 1.72, of 1e6 markers 5.52
+instead of 5.67 (reports/benchmarks/h200_captured_steps_daeac73.json); under the Adams-Bashforth
+scheme 0.58 ms instead of 0.83 at 3e4 (h200_host_overhead_before_after.json). Capture stays off by
+default: campaigns pack their runs into batches of up to 4e6 markers, where it gains 2-3%, and a
+resumed run has not been compared captured on a GPU. Warp's capture on a CPU (1.19-1.20) misplaces
+strided views such as the packed records' parts, so steps are captured on CUDA devices only.
 """
 
 from __future__ import annotations
