@@ -29,6 +29,8 @@ class UsageError(Exception):
 def _validate(args: argparse.Namespace) -> int:
     from solver import validation
 
+    if args.case == "stokes-drag":
+        return _validate_stokes_drag(args, validation)
     if args.case == "poiseuille":
         config = validation.transient_poiseuille_config(markers_across=args.markers_across)
         times = validation.POISEUILLE_TIMES
@@ -45,6 +47,22 @@ def _validate(args: argparse.Namespace) -> int:
     print(f"{'t [s]':>8} {'step':>7} {'RMS/u_max(t)':>13} {'RMS/u_max,steady':>17}")
     for row in table.itertuples():
         print(f"{row.time:8.3f} {row.step:7d} {row.error_over_max_now:13.4%} {row.error_over_max_steady:17.4%}")
+    return 0
+
+
+def _validate_stokes_drag(args: argparse.Namespace, validation) -> int:
+    config = validation.stokes_drag_config(markers_per_radius=args.markers_per_radius)
+    table = validation.stokes_drag(config, device=args.device)
+    a = table.attrs
+    print(f"Sphere of {args.markers_per_radius} markers a radius held in a periodic cube of {validation.STOKES_CELL_RADII} "
+          f"radii, Re = {a['reynolds_number']:.3f}: drag against the simple cubic array (Sangani & Acrivos 1982)")
+    print(f"device {a['device']}, {a['markers']} markers ({a['fluid_markers']} fluid), {a['steps']} steps, "
+          f"{a['wall_time']:.1f} s wall, {a['rate']:.3g} marker-evaluations/s")
+    print(f"{'t [s]':>8} {'step':>6} {'F [N]':>11} {'U [m/s]':>11} {'F/F_exact':>10} {'a_h/a':>7}")
+    for row in table.itertuples():
+        print(f"{row.time:8.4f} {row.step:6d} {row.force:11.4e} {row.velocity:11.4e} {row.drag_ratio:10.4f} {row.radius_ratio:7.4f}")
+    print(f"over the last {validation.STOKES_AVERAGED:.0%} of the run: F/F_exact {a['drag_ratio']:.4f}, hydrodynamic radius "
+          f"a_h/a {a['radius_ratio']:.4f} (halves differ by {a['radius_drift']:+.4f})")
     return 0
 
 
@@ -220,9 +238,12 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     validate = commands.add_parser("validate", help="run a verification case against its analytical solution")
-    validate.add_argument("case", choices=["poiseuille", "pipe"],
-                          help="poiseuille: transient plane Poiseuille (paper Table 1); pipe: pipe flow from rest")
+    validate.add_argument("case", choices=["poiseuille", "pipe", "stokes-drag"],
+                          help="poiseuille: transient plane Poiseuille (paper Table 1); pipe: pipe flow from rest; "
+                               "stokes-drag: a held sphere's drag and hydrodynamic radius in a periodic cube")
     validate.add_argument("--markers-across", type=int, default=20, help="fluid markers across the gap (default 20)")
+    validate.add_argument("--markers-per-radius", type=int, default=3,
+                          help="stokes-drag: markers per sphere radius (default 3, the paper's)")
     validate.add_argument("--device", default=None, help='"cpu", "cuda:0", ... (default: first GPU, else CPU)')
     validate.set_defaults(handler=_validate)
 

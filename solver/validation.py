@@ -1,8 +1,14 @@
-"""Verification of the solver against analytical laminar flows (paper section 3.1, Table 1).
+"""Verification of the solver against analytical solutions: laminar flows (paper section 3.1, Table 1)
+and the Stokes drag of a sphere (the BCE coupling of section 2.3).
 
 ``transient_poiseuille`` starts plane Poiseuille flow from rest with the paper's Table 1
 parameters and measures, at chosen times, the RMS over all fluid markers of |v - v_exact|,
 divided by the analytical maximum velocity at that time and by the steady maximum.
+
+``stokes_drag`` holds a sphere of BCE markers in a fully periodic cube and drives the fluid past
+it at a particle Reynolds number of 0.03: a simple cubic array of spheres, whose drag Hasimoto
+(1959) and Sangani & Acrivos (1982) give in closed form. The drag measured gives the sphere's
+hydrodynamic radius, the radius of the exact sphere that has that drag.
 """
 
 from __future__ import annotations
@@ -12,7 +18,10 @@ import math
 import numpy as np
 import pandas as pd
 
-from .config import CELL_MARGIN, KERNEL_SUPPORT_RATIO, ChannelDomain, FluidConfig, PipeDomain, SimulationConfig, TimeConfig
+from scipy.optimize import brentq
+
+from .config import (CELL_MARGIN, KERNEL_SUPPORT_RATIO, BodyConfig, BoxDomain, ChannelDomain, FluidConfig, PipeDomain,
+                     SimulationConfig, TimeConfig)
 from .geometry import velocity_at
 from .simulation import Simulation
 
@@ -91,4 +100,92 @@ def error_table(config: SimulationConfig, times, device: str | None = None) -> p
     table.attrs.update(markers=sim.marker_count, fluid_markers=sim.fluid_count, device=sim.device,
                        wall_time=dataset.attrs["wall_time"], steps=dataset.attrs["steps"],
                        rate=dataset.attrs["marker_evaluations_per_second"])
+    return table
+
+
+#: Coefficients of the dilute series of Sangani & Acrivos 1982 (Int. J. Multiphase Flow 8, 343; the simple
+#: cubic array), whose first term is Hasimoto's 1959 (J. Fluid Mech. 5, 317):
+#: 1 / K = 1 - 1.7601 c^(1/3) + c - 1.5593 c^2 + 3.9799 c^(8/3) - 3.0734 c^(10/3), powers of c^(1/3).
+ARRAY_DRAG_SERIES = ((1, -1.7601), (3, 1.0), (6, -1.5593), (8, 3.9799), (10, -3.0734))
+
+
+def array_drag_factor(volume_fraction: float) -> float:
+    """K of F = 6 pi mu a U K for a simple cubic array of spheres at ``volume_fraction`` c [1], U the
+    mean velocity of the fluid relative to the spheres over the whole cell (spheres included): the
+    dilute series ARRAY_DRAG_SERIES, for dilute arrays (the drag check's c is 0.0082)."""
+    cube_root = volume_fraction ** (1.0 / 3.0)
+    return 1.0 / (1.0 + sum(coefficient * cube_root**power for power, coefficient in ARRAY_DRAG_SERIES))
+
+
+def hydrodynamic_radius(force: float, velocity: float, viscosity: float, cell: float) -> float:
+    """The radius a_h [m] of the exact sphere whose array of period ``cell`` [m] feels ``force`` [N] at
+    mean velocity ``velocity`` [m/s] in a fluid of ``viscosity`` [Pa s]: the root of
+    F = 6 pi mu a_h U K(4/3 pi a_h^3 / L^3)."""
+    def excess(radius: float) -> float:
+        return 6 * math.pi * viscosity * radius * velocity * array_drag_factor(4 / 3 * math.pi * radius**3 / cell**3) - force
+    return brentq(excess, 1e-6 * cell, 0.45 * cell)
+
+
+#: Particle Reynolds number rho U a / mu of the drag check: Stokes flow (Oseen's correction to an
+#: isolated sphere's drag, 3/8 Re, is 1.1% here).
+STOKES_REYNOLDS = 0.03
+#: Side of the periodic cube over the sphere radius: volume fraction 0.0082, K = 1.53.
+STOKES_CELL_RADII = 8
+#: Length of the drag check in viscous times L^2 / nu, and the part of it the drag is averaged over
+#: (the disturbance of the sphere fills the cube within about 0.04 L^2 / nu).
+STOKES_END = 0.1
+STOKES_AVERAGED = 0.5
+
+
+def stokes_drag_config(markers_per_radius: int = 3, kernel: str = "cubic_spline") -> SimulationConfig:
+    """A sphere of radius a = ``markers_per_radius`` dx held at the centre of a periodic cube of side
+    STOKES_CELL_RADII a, water (rho = 1000 kg/m^3, mu = 1e-3 Pa s), dx = 0.1 mm, driven along x by the
+    body force that gives a mean velocity U = STOKES_REYNOLDS mu / (rho a) past the exact sphere; run
+    for STOKES_END viscous times, sampled ten times. The sound speed is 10 x 10 U."""
+    dx, density, viscosity = 1.0e-4, 1000.0, 1.0e-3
+    radius = markers_per_radius * dx
+    cell = STOKES_CELL_RADII * radius
+    velocity = STOKES_REYNOLDS * viscosity / (density * radius)
+    fraction = 4 / 3 * math.pi / STOKES_CELL_RADII**3
+    force = 6 * math.pi * viscosity * radius * velocity * array_drag_factor(fraction)
+    end = STOKES_END * cell**2 * density / viscosity
+    return SimulationConfig(
+        domain=BoxDomain(size=(cell,) * 3), spacing=dx,
+        fluid=FluidConfig(density=density, viscosity=viscosity, reference_velocity=10 * velocity, kernel=kernel),
+        body_force=(force / (density * cell**3), 0.0, 0.0),
+        time=TimeConfig(end_time=end, sample_interval=end / 10),
+        bodies=(BodyConfig.sphere(radius, (cell / 2,) * 3, motion="fixed"),),
+    )
+
+
+def stokes_drag(config: SimulationConfig, device: str | None = None) -> pd.DataFrame:
+    """Runs a ``stokes_drag_config`` from the fluid moving uniformly at the exact array's mean velocity
+    and tabulates, for each sample interval, the mean force on the sphere [N] (the driving pressure
+    gradient's share included), the mean velocity over the cell [m/s] (the mean of the interval's ends),
+    their ratio over the exact sphere's 6 pi mu a K, and the hydrodynamic radius over a. The attrs hold
+    the averages over the last STOKES_AVERAGED of the run ("drag_ratio", "radius_ratio") and how the
+    two halves of that window differ ("radius_drift")."""
+    sim = Simulation(config, device=device)
+    fluid, sphere = config.fluid, config.bodies[0]
+    radius, cell = sphere.radii[0], config.domain.size[0]
+    exact = 6 * math.pi * fluid.viscosity * radius * array_drag_factor(4 / 3 * math.pi * radius**3 / cell**3)
+    start = config.body_force[0] * fluid.density * cell**3 / exact
+    velocities = np.zeros((sim.fluid_count, 3))
+    velocities[:, 0] = start * cell**3 / (sim.fluid_count * config.spacing**3)
+    sim.set_fluid_velocities(velocities)
+    ds = sim.run()
+    force = ds.body_mean_force.values[1:, 0, 0]
+    bulk = ds.bulk_velocity.values
+    velocity = 0.5 * (bulk[1:] + bulk[:-1])
+    table = pd.DataFrame({"time": ds.time.values[1:], "step": ds.step.values[1:], "force": force, "velocity": velocity})
+    table["drag_ratio"] = table.force / (exact * table.velocity)
+    table["radius_ratio"] = [hydrodynamic_radius(f, u, fluid.viscosity, cell) / radius for f, u in zip(force, velocity)]
+    window = table[table.time > (1 - STOKES_AVERAGED) * config.time.end_time * (1 + 1e-9)]
+    halves = np.array_split(window.radius_ratio.to_numpy(), 2)
+    table.attrs.update(drag_ratio=float(window.drag_ratio.mean()), radius_ratio=float(window.radius_ratio.mean()),
+                       radius_drift=float(halves[1].mean() - halves[0].mean()),
+                       reynolds_number=float(fluid.density * velocity[-1] * radius / fluid.viscosity),
+                       markers=sim.marker_count, fluid_markers=sim.fluid_count, device=sim.device,
+                       wall_time=ds.attrs["wall_time"], steps=ds.attrs["steps"],
+                       rate=ds.attrs["marker_evaluations_per_second"])
     return table
