@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The held sphere's drag and hydrodynamic radius (pinch validate stokes-drag) at 3 to 6 markers a
-# radius on the GPU host (after Warp is set up), where 5 and 6 take 6 and 14 minutes of one CPU core.
+# radius on the GPU host (after Warp is set up); 5 markers took 6.4 minutes of one CPU core, 6 would take about 15.
 # About a minute in all; the tables in $OUT/stokes_drag.txt.
 set -o pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
