@@ -30,6 +30,19 @@ def test_help_is_instant_and_imports_no_heavy_package():
 def test_validate_keeps_its_arguments():
     args = build_parser().parse_args(["validate", "pipe", "--markers-across", "12", "--device", "cpu"])
     assert (args.case, args.markers_across, args.device) == ("pipe", 12, "cpu")
+    args = build_parser().parse_args(["validate", "stokes-drag", "--markers-per-radius", "4"])
+    assert (args.case, args.markers_per_radius) == ("stokes-drag", 4)
+
+
+def test_validate_stokes_drag_prints_each_interval_and_the_hydrodynamic_radius(capsys):
+    """The coarsest sphere (2 markers a radius, 4 096 markers, about 5 s): ten intervals, then the
+    window's averages, with a_h/a where the solver test puts it (0.879 on a CPU)."""
+    assert main(["validate", "stokes-drag", "--markers-per-radius", "2", "--device", "cpu"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("Sphere of 2 markers a radius held in a periodic cube of 8 radii")
+    assert len([line for line in lines if line.strip()[:1].isdigit()]) == 10
+    radius = float(lines[-1].split("a_h/a ")[1].split()[0])
+    assert 0.8 < radius < 0.95
 
 
 @pytest.mark.parametrize("options, message", [
