@@ -47,9 +47,10 @@ for campaign in "$@"; do
   start=$SECONDS
   # --stop-after: the batches checkpoint and stop 45 s before the budget ends (exit 75, runs pending), the
   # rest being for the dask cluster to close and the store to be packed; the SIGINT of timeout is the net
-  # behind it (the manager then closes its cluster and keeps the checkpoints, losing the work since the last)
+  # behind it (the manager then closes its cluster and keeps the checkpoints, losing the work since the last).
+  # --keep-final-state: a finished batch keeps its state, so the same runs given a later end time go on from it
   timeout -s INT -k 30 "$left" python -m ensemble.cli run "campaigns/$name.toml" --scale "$scale" --executor dask \
-    --gpus 0 --root "$root" --checkpoint-every 30 --stop-after $((left - 45)) 2>&1 | grep -v "CUDA warning" | tail -6 \
+    --gpus 0 --root "$root" --checkpoint-every 30 --stop-after $((left - 45)) --keep-final-state 2>&1 | grep -v "CUDA warning" | tail -6 \
     | tee -a "$out/campaigns.txt"
   echo "$campaign: exit ${PIPESTATUS[0]} after $((SECONDS - start)) s" | tee -a "$out/campaigns.txt"
 done

@@ -127,8 +127,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.stop_after is not None and (interval is None or args.stop_after <= 0):
         raise UsageError("--stop-after needs checkpoints (--checkpoint-every > 0) and a positive number of seconds")
     stop_at = None if args.stop_after is None else time.time() + args.stop_after
+    if args.keep_final_state and interval is None:
+        raise UsageError("--keep-final-state needs checkpoints (--checkpoint-every > 0)")
     outcome = run_campaign(campaign, runs, store, factory, retries=args.retries, batch_markers=batch_markers,
-                           checkpoint_interval=interval, stop_at=stop_at)
+                           checkpoint_interval=interval, stop_at=stop_at, keep_final_state=args.keep_final_state)
     print(f"{campaign.name}: {outcome.done}/{outcome.total} done ({outcome.computed} computed now), "
           f"{outcome.failed} failed; store {store.directory}")
     if outcome.failed:
@@ -282,6 +284,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="for a job with a time limit: after this much wall time start no batch, and have each "
                           "running batch write its checkpoint at its next health check and stop; its runs stay "
                           f"pending for the next pinch run (exit status {STOPPED_EXIT} then)")
+    run.add_argument("--keep-final-state", action="store_true",
+                     help="keep each finished batch's state in the store (final/), so that the same runs with a "
+                          "later end time (time.end_time or end_time_star) go on from it instead of starting "
+                          "afresh; a batch goes on from a kept state whenever there is one")
     run.set_defaults(handler=_run)
 
     status = commands.add_parser("status", help="table of a campaign's runs: states, failures and their errors")

@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from solver.config import continuation_key
+
 from .batching import run_queue
 from .estimate import MarkerCounts
 from .expand import Run, manifest
@@ -83,16 +85,20 @@ def result_attributes(campaign: Campaign, run: Run, summary: dict) -> dict:
 def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_factory: Callable[[], object],
                  retries: int = 2, say: Callable[[str], None] = _say, progress: Progress | None = None,
                  batch_markers: int = 0, checkpoint_interval: float | None = None,
-                 stop_at: float | None = None) -> Outcome:
+                 stop_at: float | None = None, keep_final_state: bool = False) -> Outcome:
     """Runs every run of ``campaign`` not yet done into ``store``, in batches of at most ``batch_markers``
     markers (0 or 1: one run per batch), each batch checkpointed every ``checkpoint_interval``
     seconds of wall time (None: never); ``executor_factory`` is called only if there is work.
     stop_at: a wall-clock time (``time.time()``) after which no batch starts and each batch running
     writes its checkpoint at its next health check and stops, its runs left pending for the next
-    ``pinch run`` (a job's time limit); it needs checkpoints. Raises LockHeld if another manager
-    drives the store."""
+    ``pinch run`` (a job's time limit); it needs checkpoints. keep_final_state: each batch that
+    finishes keeps its state (Store.final_state_path), so that the same runs with a later end time
+    go on from it; a batch goes on from such a state wherever one is kept. Raises LockHeld if
+    another manager drives the store."""
     if stop_at is not None and checkpoint_interval is None:
         raise ValueError("a deadline (stop_at) needs checkpoints (checkpoint_interval) to stop at")
+    if keep_final_state and checkpoint_interval is None:
+        raise ValueError("keeping the final states (keep_final_state) needs checkpoints (checkpoint_interval)")
     store.directory.mkdir(parents=True, exist_ok=True)
     with ManagerLock(store.directory) as lock:
         if lock.stale:
@@ -124,7 +130,7 @@ def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_fac
         executor = executor_factory()
         try:
             outcome = _drive(campaign, todo, store, executor, retries, progress, done, len(runs), batch_markers,
-                             checkpoint_interval, stop_at)
+                             checkpoint_interval, stop_at, keep_final_state)
         finally:
             executor.close()
         if outcome.done == outcome.total:
@@ -133,7 +139,7 @@ def run_campaign(campaign: Campaign, runs: list[Run], store: Store, executor_fac
 
 
 def _drive(campaign, todo, store, executor, retries, progress, done, total, batch_markers,
-           checkpoint_interval, stop_at) -> Outcome:
+           checkpoint_interval, stop_at, keep_final_state) -> Outcome:
     queue = run_queue(batch_markers, MarkerCounts())
     for run in todo:
         queue.put(run)
@@ -162,8 +168,10 @@ def _drive(campaign, todo, store, executor, retries, progress, done, total, batc
                 batches_left[submitted] = sizes[submitted] = len(batch)
                 checkpoint = None
                 if checkpoint_interval is not None:
+                    final = store.final_state_path([continuation_key(run.config) for run in batch])
                     checkpoint = Checkpointing(str(store.checkpoint_path([run.id for run in batch])), checkpoint_interval,
-                                               stop_at)
+                                               stop_at, final=str(final) if keep_final_state or final.exists() else None,
+                                               keep_final=keep_final_state)
                     checkpoints[submitted] = checkpoint
                 submitted += 1
                 executor.submit_batch([(run.id, run.config.to_json()) for run in batch], checkpoint)

@@ -3,7 +3,9 @@
 ``<root>/<campaign>/campaign.toml, manifest.json, runs/<id>/config.json, status.json, result.nc``,
 and ``checkpoints/<batch>.npz`` for batches in progress (solver.checkpoint), whose runs' samples so
 far ``pinch collect --in-progress`` writes as ``runs/<id>/interim.nc``; a run that diverged keeps
-its samples up to the divergence as ``runs/<id>/diverged.nc``.
+its samples up to the divergence as ``runs/<id>/diverged.nc``. With ``pinch run --keep-final-state``
+a finished batch keeps its state as ``final/<batch>.npz``, named for its runs without their end
+times, so the same runs with a later end time go on from it.
 Every file is written under a temporary name and renamed into place, so a file that exists is
 complete; result.nc exists only for a finished run. Runs are keyed by the hash of their config,
 so the directory keeps every run ever expanded into it and the manifest lists the runs of the
@@ -35,7 +37,8 @@ def default_root() -> Path:
 class RunStatus:
     """status.json of one run (docs/data-format.md). Times in seconds; ``updated`` is UTC ISO 8601;
     ``batch_size``: runs in the batch of the last attempt (its wall_time is the batch's); ``restarts``:
-    how often that attempt resumed from a checkpoint."""
+    how often that attempt resumed from a checkpoint; ``continued_from``: the simulated time of the
+    kept final state of the same run with an earlier end time that it went on from (None: none)."""
 
     state: str = "pending"
     attempts: int = 0
@@ -51,6 +54,7 @@ class RunStatus:
     git_commit: str | None = None
     batch_size: int | None = None
     restarts: int | None = None
+    continued_from: float | None = None
     updated: str | None = None
 
     @classmethod
@@ -109,6 +113,12 @@ class Store:
         after an interruption finds it."""
         digest = hashlib.sha1("\n".join(run_ids).encode("utf-8")).hexdigest()[:16]
         return self.directory / "checkpoints" / f"batch-{digest}.npz"
+
+    def final_state_path(self, continuation_keys: list[str]) -> Path:
+        """The final-state file of the batch whose runs have ``continuation_keys`` (solver.continuation_key,
+        in order): the same runs with another end time find it."""
+        digest = hashlib.sha1("\n".join(continuation_keys).encode("utf-8")).hexdigest()[:16]
+        return self.directory / "final" / f"batch-{digest}.npz"
 
     def remove_checkpoints(self) -> int:
         """Deletes every checkpoint (once the campaign is done, none can be resumed); returns how many."""

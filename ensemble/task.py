@@ -27,11 +27,19 @@ DEVICE_VARIABLE = "PINCH_DEVICE"
 class Checkpointing:
     """Where a batch keeps its checkpoint (a path the worker can write), the wall time between writes
     [s], and stop_at: a wall-clock time (``time.time()``) at which the batch writes it and stops,
-    its runs to be resumed by a later ``pinch run`` (None: no deadline)."""
+    its runs to be resumed by a later ``pinch run`` (None: no deadline).
+
+    final: the file of the batch's final state (Store.final_state_path), or None. A batch with no
+    checkpoint of its own goes on from it where it holds the same runs with an earlier end time
+    (solver.continues), instead of starting afresh; with keep_final the batch writes its state
+    there when it has finished, unless the file already holds a state further on.
+    """
 
     path: str
     interval: float
     stop_at: float | None = None
+    final: str | None = None
+    keep_final: bool = False
 
 
 @dataclass
@@ -60,6 +68,35 @@ def describe_error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {message}{where}"
 
 
+def _resume(sim, checkpoint: Checkpointing, mismatch: type) -> float | None:
+    """Loads the batch's own checkpoint if there is one (deleting one that does not belong to it),
+    else the final state it may go on from (Checkpointing.final). Returns the simulated time [s] of
+    the final state it went on from, or None: from its own checkpoint, or from the start."""
+    if os.path.exists(checkpoint.path):
+        try:
+            sim.load_checkpoint(checkpoint.path)
+            return None
+        except mismatch:
+            os.remove(checkpoint.path)
+    if checkpoint.final and os.path.exists(checkpoint.final):
+        try:
+            sim.load_checkpoint(checkpoint.final, extend=True)
+            return sim.time
+        except mismatch:
+            pass
+    return None
+
+
+def _keep_final_state(sim, path: str) -> None:
+    """Writes the finished batch's state to ``path`` unless the file holds one further on."""
+    from solver.checkpoint import read_meta
+
+    if os.path.exists(path) and read_meta(path)["time"] > sim.time:
+        return
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    sim.save_checkpoint(path)
+
+
 def run_batch(items: list[tuple[str, str]], device: str | None = None,
               checkpoint: Checkpointing | None = None) -> list[TaskResult]:
     """Runs the SimulationConfigs of ``items`` (run id, config JSON) as one batch on ``device`` (None:
@@ -67,9 +104,10 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
 
     Every summary's wall_time [s] is the batch's, set-up and run, plus the stepping time of earlier
     attempts it resumed from (the datasets' own wall_time: the stepping only); markers are the
-    run's own; batch_size counts the runs of the batch; restarts, the checkpoints it resumed from.
-    A checkpoint that does not belong to the batch (solver.CheckpointMismatch) is deleted and the
-    batch starts afresh.
+    run's own; batch_size counts the runs of the batch; restarts, the checkpoints it resumed from;
+    continued_from, the simulated time [s] of the final state it went on from (Checkpointing.final),
+    else None. A checkpoint that does not belong to the batch (solver.CheckpointMismatch) is deleted
+    and the batch starts afresh.
     """
     from . import provenance
 
@@ -89,11 +127,7 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
         if checkpoint is None:
             outcomes = sim.run()
         else:
-            if os.path.exists(checkpoint.path):
-                try:
-                    sim.load_checkpoint(checkpoint.path)
-                except CheckpointMismatch:
-                    os.remove(checkpoint.path)
+            shared["continued_from"] = _resume(sim, checkpoint, CheckpointMismatch)
             try:
                 outcomes = sim.run(checkpoint=checkpoint.path, checkpoint_interval=checkpoint.interval,
                                    stop_at=checkpoint.stop_at)
@@ -101,6 +135,8 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
                 summary = {**shared, "simulated_time": stop.time, "steps": stop.step, "restarts": sim.restarts}
                 return [TaskResult(run_id, summary={**summary, "markers": n}, stopped=True)
                         for (run_id, _), n in zip(items, markers)]
+            if checkpoint.keep_final and checkpoint.final:
+                _keep_final_state(sim, checkpoint.final)
         start -= sim.previous_wall_time
         shared["restarts"] = sim.restarts
     except Exception as exc:  # noqa: BLE001 - any failure of a batch is recorded for each of its runs, never raised

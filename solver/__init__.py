@@ -19,6 +19,7 @@ from .config import (
     PipeDomain,
     SimulationConfig,
     TimeConfig,
+    continuation_key,
 )
 from .checkpoint import CheckpointMismatch
 from .dimensionless import body_force_for_reynolds, laminar_max_velocity, laminar_mean_velocity, reynolds_number
@@ -28,7 +29,7 @@ from .simulation import (BatchedSimulation, Simulation, SimulationDiverged, Stop
 __all__ = [
     "BodyConfig", "BoxDomain", "ChannelDomain", "DuctDomain", "FluidConfig", "HealthConfig", "PipeDomain",
     "SimulationConfig", "TimeConfig", "Simulation", "SimulationDiverged", "StoppedAtDeadline", "BatchedSimulation",
-    "batch_key",
+    "batch_key", "continuation_key",
     "CheckpointMismatch", "checkpoint_datasets", "checkpoint_progress",
     "body_force_for_reynolds", "laminar_max_velocity", "laminar_mean_velocity", "reynolds_number",
 ]

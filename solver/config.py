@@ -604,3 +604,10 @@ def _validate_body_overlaps(c: SimulationConfig) -> None:
             j = i + 1 + int(hit[0])
             _fail(f"bodies[{i}]", f"overlaps bodies[{j}]: centres {dist[hit[0]]:.4g} m apart, "
                                   f"bounding radii sum {reach[i] + reach[j]:.4g} m", bodies[i].position)
+
+
+def continuation_key(config: SimulationConfig) -> str:
+    """The config as JSON without its end time: runs with equal keys differ only in how long they run."""
+    data = json.loads(config.to_json(sort_keys=True))
+    del data["time"]["end_time"]
+    return json.dumps(data, sort_keys=True)

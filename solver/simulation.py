@@ -15,7 +15,7 @@ import xarray as xr
 
 from . import checkpoint as ckpt
 from . import dimensionless
-from .config import CELL_MARGIN, BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig
+from .config import CELL_MARGIN, BoxDomain, ChannelDomain, DuctDomain, PipeDomain, SimulationConfig, continuation_key
 from .geometry import FLUID, build_markers, stack_replicas
 from .bodies import CHECKPOINT_STATE, BodySystem, wall_geometry
 from .driving import CHECKPOINT_STATE as DRIVING_STATE
@@ -129,6 +129,32 @@ def domain_attributes(config: SimulationConfig) -> dict:
         attrs.update(mean_velocity=dimensionless.laminar_mean_velocity(d, f, config.body_force),
                      reynolds_number=dimensionless.reynolds_number(d, f, config.body_force))
     return attrs
+
+
+def sample_times(config: SimulationConfig) -> list[float]:
+    """The run's sample times [s]: every ``sample_interval`` from 0, and the end time if it falls between."""
+    t_cfg = config.time
+    n_samples = int(math.floor(t_cfg.end_time / t_cfg.sample_interval + 1e-9))
+    times = [k * t_cfg.sample_interval for k in range(n_samples + 1)]
+    if t_cfg.end_time - times[-1] > 1e-9 * t_cfg.end_time:
+        times.append(t_cfg.end_time)
+    return times
+
+
+def continues(earlier: SimulationConfig, later: SimulationConfig) -> str | None:
+    """Why a run of ``later`` cannot go on from a state of ``earlier`` as if it had run from the
+    start, or None if it can: the two must differ only in their end time, the later one's no earlier,
+    and the earlier one's sample times must be the first of the later one's (so its end time lies
+    on the sample grid, or is the later one's too)."""
+    if continuation_key(earlier) != continuation_key(later):
+        return "they differ in more than their end time"
+    if later.time.end_time < earlier.time.end_time:
+        return f"it ends at {later.time.end_time:g} s, before {earlier.time.end_time:g} s"
+    before, after = sample_times(earlier), sample_times(later)
+    if not np.allclose(before, after[:len(before)], rtol=0.0, atol=1e-9 * later.time.end_time):
+        return (f"the earlier end time {earlier.time.end_time:g} s is not one of its sample times "
+                f"(every {later.time.sample_interval:g} s)")
+    return None
 
 
 def batch_key(config: SimulationConfig) -> str:
@@ -296,12 +322,7 @@ class BatchedSimulation:
 
     # ---------------------------------------------------------------- running
     def _sample_times(self) -> list[float]:
-        t_cfg = self.config.time
-        n_samples = int(math.floor(t_cfg.end_time / t_cfg.sample_interval + 1e-9))
-        times = [k * t_cfg.sample_interval for k in range(n_samples + 1)]
-        if t_cfg.end_time - times[-1] > 1e-9 * t_cfg.end_time:
-            times.append(t_cfg.end_time)
-        return times
+        return sample_times(self.config)
 
     def _nearest_fluid_spacing(self) -> wp.array:
         """Each marker's distance to its nearest fluid marker [m] (kernels.spacing), in the markers'
@@ -438,16 +459,25 @@ class BatchedSimulation:
         )
         ckpt.write(path, meta, arrays)
 
-    def load_checkpoint(self, path: str | os.PathLike) -> None:
+    def load_checkpoint(self, path: str | os.PathLike, *, extend: bool = False) -> None:
         """Restores the state ``save_checkpoint`` wrote to ``path``; ``run()`` then goes on from there.
 
+        extend: the file may also be a state of these runs with an earlier end time (``continues``),
+        such as the one saved when they finished: ``run()`` then takes them on to their own end time,
+        their samples so far kept, as if they had been run to it at once.
         Raises CheckpointMismatch, leaving this simulation as it was, if the file was written for
         other configs (in another order) or another marker layout.
         """
         meta, arrays = ckpt.read(path)
-        if meta["configs"] != [c.to_json(sort_keys=True) for c in self.configs]:
+        ours = [c.to_json(sort_keys=True) for c in self.configs]
+        if meta["configs"] != ours and not (extend and len(meta["configs"]) == len(ours)):
             raise ckpt.CheckpointMismatch(f"checkpoint {path} was written for other runs than these "
                                           f"{self.replica_count}; delete it to start them afresh")
+        if meta["configs"] != ours:
+            reasons = [continues(SimulationConfig.from_json(text), c) for text, c in zip(meta["configs"], self.configs)]
+            why = next((f"run {k}: {r}" for k, r in enumerate(reasons) if r), None)
+            if why:
+                raise ckpt.CheckpointMismatch(f"checkpoint {path} cannot take these runs further ({why})")
         markers = ckpt.unprefixed("markers", arrays)
         if meta["markers"] != self.marker_count or len(markers["x"]) != self.marker_count:
             raise ckpt.CheckpointMismatch(f"checkpoint {path} holds {meta['markers']} markers, these runs have "

@@ -50,6 +50,7 @@ def test_validate_stokes_drag_prints_each_interval_and_the_hydrodynamic_radius(c
     (["--executor", "dask"], "--executor dask needs --gpus 0,1,... (a worker per GPU), --workers N"),
     (["--scheduler", "tcp://h:8786", "--workers", "2"], "--scheduler uses the workers of a running cluster"),
     (["--executor", "dask", "--workers", "1", "--device", "cpu"], "--device applies to --executor local"),
+    (["--keep-final-state", "--checkpoint-every", "0"], "--keep-final-state needs checkpoints"),
 ])
 def test_executor_options_that_cannot_work_together(tiny, tmp_path, capsys, options, message):
     assert main(["run", str(tiny()), "--root", str(tmp_path / "s"), *options]) == 2

@@ -29,12 +29,14 @@ def quiet(_message: str) -> None:
     pass
 
 
-def run(path, root, factory, retries=2, scale=None, batch_markers=0, checkpoint_interval=None, stop_at=None):
+def run(path, root, factory, retries=2, scale=None, batch_markers=0, checkpoint_interval=None, stop_at=None,
+        keep_final_state=False):
     campaign = load_campaign(path, scale)
     runs = expand(campaign)
     store = Store.for_campaign(root, campaign.name)
     return run_campaign(campaign, runs, store, factory, retries=retries, say=quiet, batch_markers=batch_markers,
-                        checkpoint_interval=checkpoint_interval, stop_at=stop_at), store, runs
+                        checkpoint_interval=checkpoint_interval, stop_at=stop_at,
+                        keep_final_state=keep_final_state), store, runs
 
 
 def datasets(store, runs):
@@ -416,3 +418,34 @@ def test_a_deadline_stops_the_batch_at_a_checkpoint_and_the_next_run_finishes_it
     bad = pinch("run", str(path), *options, "--stop-after", "10", "--checkpoint-every", "0")
     _, err = bad.communicate(timeout=120)
     assert bad.returncode != 0 and "--stop-after needs checkpoints" in err
+
+
+def test_runs_with_a_later_end_time_go_on_from_the_kept_final_state(tmp_path):
+    """A batch of two runs to 0.5 s kept its final state (keep_final_state); the same campaign to 1 s
+    goes on from it (status continued_from = 0.5) and stores exactly the results of runs to 1 s from
+    the start, in fewer steps of its own; the shorter runs' results stay. A campaign that changes more
+    than the end time starts afresh."""
+    from .conftest import tiny_campaign
+
+    for folder in ("short", "long", "other"):
+        (tmp_path / folder).mkdir()
+    short = tiny_campaign(tmp_path / "short", replicas=2, end_time=0.5, sample_interval=0.25)
+    longer = tiny_campaign(tmp_path / "long", replicas=2, end_time=1.0, sample_interval=0.25)
+    local = lambda: LocalExecutor(device="cpu")  # noqa: E731
+    _, reference, expected_runs = run(longer, tmp_path / "reference", local, batch_markers=10**6)
+    root = tmp_path / "store"
+    first, store, short_runs = run(short, root, local, batch_markers=10**6, checkpoint_interval=600.0,
+                                   keep_final_state=True)
+    assert first.done == 2 and len(list((store.directory / "final").glob("*.npz"))) == 1
+    second, _, runs = run(longer, root, local, batch_markers=10**6, checkpoint_interval=600.0)
+    assert second.done == second.computed == 2 and [r.id for r in runs] == [r.id for r in expected_runs]
+    went_on, expected = datasets(store, runs), datasets(reference, runs)
+    for r in runs:
+        assert store.status(r.id).continued_from == pytest.approx(0.5)
+        for name in expected[r.id].variables:
+            np.testing.assert_array_equal(went_on[r.id][name].values, expected[r.id][name].values, err_msg=name)
+        assert went_on[r.id].attrs["steps"] == expected[r.id].attrs["steps"]
+    assert all(store.has_result(r.id) for r in short_runs)
+    other = tiny_campaign(tmp_path / "other", replicas=2, end_time=1.0, sample_interval=0.5)
+    _, _, other_runs = run(other, root, local, batch_markers=10**6, checkpoint_interval=600.0)
+    assert all(store.status(r.id).continued_from is None for r in other_runs)

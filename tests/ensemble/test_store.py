@@ -19,7 +19,7 @@ def test_status_round_trips_with_the_documented_keys(tmp_path):
     store.set_status("abc", RunStatus(state="failed", attempts=3, error="SimulationDiverged: boom", versions={"pinch": "0.1.0"}))
     data = json.loads((store.run_dir("abc") / "status.json").read_text())
     assert list(data) == ["state", "attempts", "error", "wall_time", "simulated_time", "markers", "steps", "device",
-                          "device_name", "host", "versions", "git_commit", "batch_size", "restarts", "updated"]
+                          "device_name", "host", "versions", "git_commit", "batch_size", "restarts", "continued_from", "updated"]
     s = store.status("abc")
     assert (s.state, s.attempts, s.error) == ("failed", 3, "SimulationDiverged: boom")
     assert s.updated.endswith("+00:00")

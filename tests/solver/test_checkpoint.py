@@ -16,10 +16,10 @@ class Interrupted(Exception):
     """Stands for the process being killed."""
 
 
-def batch(device, integrator="midpoint", conserve_volume=False):
+def batch(device, integrator="midpoint", conserve_volume=False, end_time=1e-2):
     """Three replicas at an adaptive time step: a free sphere, a sphere pushed through the wall (it
     fails at the first health check) and plain fluid."""
-    adaptive = TimeConfig(end_time=1e-2, sample_interval=2.5e-3, control_interval=4, integrator=integrator)
+    adaptive = TimeConfig(end_time=end_time, sample_interval=2.5e-3, control_interval=4, integrator=integrator)
     configs = [c.replace(time=adaptive, fluid=replace(c.fluid, conserve_volume=conserve_volume))
                for c in (channel([sphere(5, 6)]), channel([sphere(6, 6)]), channel([]))]
     sim = BatchedSimulation(configs, device=device)
@@ -63,6 +63,49 @@ def test_a_resumed_batch_ends_bit_for_bit_as_an_uninterrupted_one(device, tmp_pa
         assert results[r].attrs["steps"] == expected[r].attrs["steps"]
         assert (results[r].attrs["restarts"], expected[r].attrs["restarts"]) == (1, 0)
         np.testing.assert_array_equal(results[r].time.values, expected[r].time.values)
+
+
+@pytest.mark.parametrize("integrator", ["midpoint", "adams_bashforth3"])
+def test_runs_taken_further_from_their_final_state_end_as_if_run_to_the_later_end_at_once(device, tmp_path,
+                                                                                          integrator):
+    """The batch run to 5e-3 s, its final state saved, then loaded (extend) into the same runs ending
+    at 1e-2 s: samples, steps and the failed replica's failure as the batch run to 1e-2 s at once,
+    bit for bit, under either scheme (the Adams-Bashforth history goes on from the file)."""
+    configs, reference = batch(device, integrator)
+    expected = reference.run()
+    _, short = batch(device, integrator, end_time=5e-3)
+    short.run()
+    path = tmp_path / "final.npz"
+    short.save_checkpoint(path)
+
+    longer = BatchedSimulation(configs, device=device)
+    longer.load_checkpoint(path, extend=True)
+    assert longer.time == pytest.approx(5e-3) and longer.samples_taken == 3 and longer.running() == [0, 2]
+    results = longer.run()
+    assert (results[1].step, results[1].cause) == (expected[1].step, expected[1].cause)
+    for r in (0, 2):
+        assert_same_run(results[r], expected[r])
+        assert results[r].attrs["steps"] == expected[r].attrs["steps"]
+        np.testing.assert_array_equal(results[r].time.values, expected[r].time.values)
+
+
+def test_only_the_same_runs_ending_later_on_the_sample_grid_are_taken_further(device, tmp_path):
+    """Loading without extend refuses a shorter run's state; with it, runs that differ in more than
+    the end time, or whose earlier end falls between sample times, are refused, and nothing changes."""
+    configs, _ = batch(device)
+    path = tmp_path / "final.npz"
+    batch(device, end_time=5e-3)[1].save_checkpoint(path)
+    with pytest.raises(CheckpointMismatch, match="was written for other runs"):
+        BatchedSimulation(configs, device=device).load_checkpoint(path)
+    slower = [c.replace(fluid=replace(c.fluid, viscosity=2 * c.fluid.viscosity)) for c in configs]
+    with pytest.raises(CheckpointMismatch, match="run 0: they differ in more than their end time"):
+        BatchedSimulation(slower, device=device).load_checkpoint(path, extend=True)
+    off_grid = tmp_path / "off_grid.npz"
+    batch(device, end_time=6e-3)[1].save_checkpoint(off_grid)
+    other = BatchedSimulation(configs, device=device)
+    with pytest.raises(CheckpointMismatch, match="end time 0.006 s is not one of its sample times"):
+        other.load_checkpoint(off_grid, extend=True)
+    assert other.step_count == 0 and other.samples_taken == 0
 
 
 def test_a_checkpoint_of_other_runs_is_refused_and_changes_nothing(device, tmp_path):
