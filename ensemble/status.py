@@ -36,6 +36,7 @@ def status_table(store: Store, runs: list[dict]) -> str:
             failures.append(f"{entry['id']} ({s.state}, {s.attempts} attempts): {s.error}{samples}")
     lines.append("totals: " + ", ".join(f"{counts[state]} {state}" for state in STATES))
     lines.extend(checkpoint_lines(store, runs))
+    lines.extend(final_state_lines(store))
     if failures:
         lines.append("errors:")
         lines.extend(f"  {line}" for line in failures)
@@ -67,6 +68,23 @@ def checkpoint_lines(store: Store, runs: list[dict]) -> list[str]:
             line = progress_line(progress)
             if line:
                 lines.append(f"    {run_ids.get(config_key(progress.config.to_json()), '(not in manifest)'):<10} {line}")
+    return lines
+
+
+def final_state_lines(store: Store) -> list[str]:
+    """The kept final states (pinch run --keep-final-state): how many runs each holds and how far they
+    ran; the same runs given a later end time go on from them."""
+    paths = sorted((store.directory / "final").glob("batch-*.npz"))
+    if not paths:
+        return []
+    from solver.checkpoint import read_meta
+
+    lines = ["kept final states (the same runs given a later end time go on from them):"]
+    for path in paths:
+        meta = read_meta(path)
+        failed = sum(f is not None for f in meta["failures"])
+        lines.append(f"  {path.name}: {len(meta['configs'])} runs ({failed} failed) at t = {meta['time']:.4g} s, "
+                     f"step {meta['step']}, {meta['wall_time']:.0f} s of stepping")
     return lines
 
 

@@ -421,10 +421,10 @@ def test_a_deadline_stops_the_batch_at_a_checkpoint_and_the_next_run_finishes_it
 
 
 def test_runs_with_a_later_end_time_go_on_from_the_kept_final_state(tmp_path):
-    """A batch of two runs to 0.5 s kept its final state (keep_final_state); the same campaign to 1 s
-    goes on from it (status continued_from = 0.5) and stores exactly the results of runs to 1 s from
-    the start, in fewer steps of its own; the shorter runs' results stay. A campaign that changes more
-    than the end time starts afresh."""
+    """A batch of two runs to 0.5 s kept its final state (keep_final_state; pinch status lists it); the
+    same campaign to 1 s goes on from it (status continued_from = 0.5) and stores exactly the results
+    of runs to 1 s from the start; the shorter runs' results stay. A campaign that changes more than
+    the end time (here the sample interval) starts afresh."""
     from .conftest import tiny_campaign
 
     for folder in ("short", "long", "other"):
@@ -437,6 +437,9 @@ def test_runs_with_a_later_end_time_go_on_from_the_kept_final_state(tmp_path):
     first, store, short_runs = run(short, root, local, batch_markers=10**6, checkpoint_interval=600.0,
                                    keep_final_state=True)
     assert first.done == 2 and len(list((store.directory / "final").glob("*.npz"))) == 1
+    table = status_table(store, store.manifest()["runs"]).splitlines()
+    kept = table.index("kept final states (the same runs given a later end time go on from them):")
+    assert table[kept + 1].startswith("  batch-") and ": 2 runs (0 failed) at t = 0.5 s, step " in table[kept + 1]
     second, _, runs = run(longer, root, local, batch_markers=10**6, checkpoint_interval=600.0)
     assert second.done == second.computed == 2 and [r.id for r in runs] == [r.id for r in expected_runs]
     went_on, expected = datasets(store, runs), datasets(reference, runs)
