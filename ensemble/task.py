@@ -68,23 +68,22 @@ def describe_error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {message}{where}"
 
 
-def _resume(sim, checkpoint: Checkpointing, mismatch: type) -> float | None:
+def _resume(sim, checkpoint: Checkpointing) -> None:
     """Loads the batch's own checkpoint if there is one (deleting one that does not belong to it),
-    else the final state it may go on from (Checkpointing.final). Returns the simulated time [s] of
-    the final state it went on from, or None: from its own checkpoint, or from the start."""
+    else the final state it may go on from (Checkpointing.final); else it starts afresh."""
+    from solver import CheckpointMismatch
+
     if os.path.exists(checkpoint.path):
         try:
             sim.load_checkpoint(checkpoint.path)
-            return None
-        except mismatch:
+            return
+        except CheckpointMismatch:
             os.remove(checkpoint.path)
     if checkpoint.final and os.path.exists(checkpoint.final):
         try:
             sim.load_checkpoint(checkpoint.final, extend=True)
-            return sim.time
-        except mismatch:
+        except CheckpointMismatch:
             pass
-    return None
 
 
 def _keep_final_state(sim, path: str) -> None:
@@ -105,9 +104,9 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
     Every summary's wall_time [s] is the batch's, set-up and run, plus the stepping time of earlier
     attempts it resumed from (the datasets' own wall_time: the stepping only); markers are the
     run's own; batch_size counts the runs of the batch; restarts, the checkpoints it resumed from;
-    continued_from, the simulated time [s] of the final state it went on from (Checkpointing.final),
-    else None. A checkpoint that does not belong to the batch (solver.CheckpointMismatch) is deleted
-    and the batch starts afresh.
+    continued_from, the simulated time [s] of the final state it went on from (Checkpointing.final,
+    BatchedSimulation.continued_from), else None. A checkpoint that does not belong to the batch
+    (solver.CheckpointMismatch) is deleted and the batch starts afresh.
     """
     from . import provenance
 
@@ -119,7 +118,7 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
     try:
         import warp
 
-        from solver import BatchedSimulation, CheckpointMismatch, SimulationConfig, SimulationDiverged, StoppedAtDeadline
+        from solver import BatchedSimulation, SimulationConfig, SimulationDiverged, StoppedAtDeadline
 
         sim = BatchedSimulation([SimulationConfig.from_json(config_json) for _, config_json in items], device=device)
         shared.update(device=sim.device, device_name=warp.get_device(sim.device).name)
@@ -127,7 +126,7 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
         if checkpoint is None:
             outcomes = sim.run()
         else:
-            shared["continued_from"] = _resume(sim, checkpoint, CheckpointMismatch)
+            _resume(sim, checkpoint)
             try:
                 outcomes = sim.run(checkpoint=checkpoint.path, checkpoint_interval=checkpoint.interval,
                                    stop_at=checkpoint.stop_at)
@@ -138,7 +137,7 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
             if checkpoint.keep_final and checkpoint.final:
                 _keep_final_state(sim, checkpoint.final)
         start -= sim.previous_wall_time
-        shared["restarts"] = sim.restarts
+        shared.update(restarts=sim.restarts, continued_from=sim.continued_from)
     except Exception as exc:  # noqa: BLE001 - any failure of a batch is recorded for each of its runs, never raised
         error, wall = describe_error(exc), time.perf_counter() - start
         summaries = [{**shared, "wall_time": wall} for _ in items]

@@ -221,6 +221,7 @@ class BatchedSimulation:
         self.step_count = 0
         self.previous_wall_time = 0.0  # stepping time of the sessions before the checkpoint it resumed from [s]
         self.restarts = 0
+        self.continued_from: float | None = None  # time [s] of the shorter runs' state it went on from (extend)
         self.limits = step_limits(self.config, 0.0, float(np.linalg.norm(self.config.body_force)))
         self.dt = self.config.time.fixed_time_step or self.limits.stable
 
@@ -455,7 +456,7 @@ class BatchedSimulation:
             failures=[None if f is None else [f.time, f.step, f.cause] for f in self.failures],
             wall_time=self.previous_wall_time if wall_time is None else wall_time, restarts=self.restarts,
             impulse_time=self.bodies.impulse_time if self.bodies else 0.0,
-            integrator=self.integrator.checkpoint_meta(),
+            integrator=self.integrator.checkpoint_meta(), continued_from=self.continued_from,
         )
         ckpt.write(path, meta, arrays)
 
@@ -464,7 +465,8 @@ class BatchedSimulation:
 
         extend: the file may also be a state of these runs with an earlier end time (``continues``),
         such as the one saved when they finished: ``run()`` then takes them on to their own end time,
-        their samples so far kept, as if they had been run to it at once.
+        their samples so far kept, as if they had been run to it at once; ``continued_from`` [s]
+        records where they went on from (kept through later checkpoints).
         Raises CheckpointMismatch, leaving this simulation as it was, if the file was written for
         other configs (in another order) or another marker layout.
         """
@@ -511,6 +513,7 @@ class BatchedSimulation:
         self.active.assign(np.array([f is None for f in self.failures], dtype=np.int32))
         self.previous_wall_time = meta["wall_time"]
         self.restarts = meta["restarts"] + 1
+        self.continued_from = meta["time"] if meta["configs"] != ours else meta.get("continued_from")
 
 
 def _samples_prefix(replica: int) -> str:

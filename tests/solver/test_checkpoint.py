@@ -55,6 +55,7 @@ def test_a_resumed_batch_ends_bit_for_bit_as_an_uninterrupted_one(device, tmp_pa
     resumed = BatchedSimulation(configs, device=device)
     resumed.load_checkpoint(path)
     assert 0 < resumed.time < 1e-2 and resumed.samples_taken >= 2 and resumed.running() == [0, 2]
+    assert resumed.continued_from is None
     results = resumed.run()
     assert isinstance(results[1], SimulationDiverged)
     assert (results[1].step, results[1].cause) == (expected[1].step, expected[1].cause)
@@ -70,7 +71,8 @@ def test_runs_taken_further_from_their_final_state_end_as_if_run_to_the_later_en
                                                                                           integrator):
     """The batch run to 5e-3 s, its final state saved, then loaded (extend) into the same runs ending
     at 1e-2 s: samples, steps and the failed replica's failure as the batch run to 1e-2 s at once,
-    bit for bit, under either scheme (the Adams-Bashforth history goes on from the file)."""
+    bit for bit, under either scheme (the Adams-Bashforth history goes on from the file); where they
+    went on from is kept through later checkpoints."""
     configs, reference = batch(device, integrator)
     expected = reference.run()
     _, short = batch(device, integrator, end_time=5e-3)
@@ -81,7 +83,12 @@ def test_runs_taken_further_from_their_final_state_end_as_if_run_to_the_later_en
     longer = BatchedSimulation(configs, device=device)
     longer.load_checkpoint(path, extend=True)
     assert longer.time == pytest.approx(5e-3) and longer.samples_taken == 3 and longer.running() == [0, 2]
+    assert longer.continued_from == pytest.approx(5e-3) and short.continued_from is None
     results = longer.run()
+    longer.save_checkpoint(tmp_path / "later.npz")
+    again = BatchedSimulation(configs, device=device)
+    again.load_checkpoint(tmp_path / "later.npz")
+    assert again.continued_from == pytest.approx(5e-3), "a later checkpoint keeps where the runs went on from"
     assert (results[1].step, results[1].cause) == (expected[1].step, expected[1].cause)
     for r in (0, 2):
         assert_same_run(results[r], expected[r])
