@@ -42,12 +42,17 @@ def _validate(args: argparse.Namespace) -> int:
     table = validation.error_table(config, times, device=args.device)
     a = table.attrs
     print(title)
-    print(f"device {a['device']}, {a['markers']} markers ({a['fluid_markers']} fluid), {a['steps']} steps, "
-          f"{a['wall_time']:.1f} s wall, {a['rate']:.3g} marker-evaluations/s")
+    _print_run(a)
     print(f"{'t [s]':>8} {'step':>7} {'RMS/u_max(t)':>13} {'RMS/u_max,steady':>17}")
     for row in table.itertuples():
         print(f"{row.time:8.3f} {row.step:7d} {row.error_over_max_now:13.4%} {row.error_over_max_steady:17.4%}")
     return 0
+
+
+def _print_run(a: dict) -> None:
+    """The line a verification table's attrs (solver.validation.run_attributes) give of its run."""
+    print(f"device {a['device']}, {a['markers']} markers ({a['fluid_markers']} fluid), {a['steps']} steps, "
+          f"{a['wall_time']:.1f} s wall, {a['rate']:.3g} marker-evaluations/s")
 
 
 def _validate_stokes_drag(args: argparse.Namespace, validation) -> int:
@@ -56,8 +61,7 @@ def _validate_stokes_drag(args: argparse.Namespace, validation) -> int:
     a = table.attrs
     print(f"Sphere of {args.markers_per_radius} markers a radius held in a periodic cube of {validation.STOKES_CELL_RADII} "
           f"radii, Re = {a['reynolds_number']:.3f}: drag against the simple cubic array (Sangani & Acrivos 1982)")
-    print(f"device {a['device']}, {a['markers']} markers ({a['fluid_markers']} fluid), {a['steps']} steps, "
-          f"{a['wall_time']:.1f} s wall, {a['rate']:.3g} marker-evaluations/s")
+    _print_run(a)
     print(f"{'t [s]':>8} {'step':>6} {'F [N]':>11} {'U [m/s]':>11} {'F/F_exact':>10} {'a_h/a':>7}")
     for row in table.itertuples():
         print(f"{row.time:8.4f} {row.step:6d} {row.force:11.4e} {row.velocity:11.4e} {row.drag_ratio:10.4f} {row.radius_ratio:7.4f}")

@@ -471,11 +471,11 @@ class BatchedSimulation:
         other configs (in another order) or another marker layout.
         """
         meta, arrays = ckpt.read(path)
-        ours = [c.to_json(sort_keys=True) for c in self.configs]
-        if meta["configs"] != ours and not (extend and len(meta["configs"]) == len(ours)):
+        extending = meta["configs"] != [c.to_json(sort_keys=True) for c in self.configs]
+        if extending and not (extend and len(meta["configs"]) == self.replica_count):
             raise ckpt.CheckpointMismatch(f"checkpoint {path} was written for other runs than these "
                                           f"{self.replica_count}; delete it to start them afresh")
-        if meta["configs"] != ours:
+        if extending:
             reasons = [continues(SimulationConfig.from_json(text), c) for text, c in zip(meta["configs"], self.configs)]
             why = next((f"run {k}: {r}" for k, r in enumerate(reasons) if r), None)
             if why:
@@ -513,7 +513,7 @@ class BatchedSimulation:
         self.active.assign(np.array([f is None for f in self.failures], dtype=np.int32))
         self.previous_wall_time = meta["wall_time"]
         self.restarts = meta["restarts"] + 1
-        self.continued_from = meta["time"] if meta["configs"] != ours else meta.get("continued_from")
+        self.continued_from = meta["time"] if extending else meta.get("continued_from")
 
 
 def _samples_prefix(replica: int) -> str:

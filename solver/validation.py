@@ -97,10 +97,16 @@ def error_table(config: SimulationConfig, times, device: str | None = None) -> p
 
     dataset = sim.run(observe)
     table = pd.DataFrame(rows)
-    table.attrs.update(markers=sim.marker_count, fluid_markers=sim.fluid_count, device=sim.device,
-                       wall_time=dataset.attrs["wall_time"], steps=dataset.attrs["steps"],
-                       rate=dataset.attrs["marker_evaluations_per_second"])
+    table.attrs.update(run_attributes(sim, dataset))
     return table
+
+
+def run_attributes(sim: Simulation, dataset) -> dict:
+    """What a verification table says of the run that made it: markers, fluid markers, device, stepping
+    wall time [s], steps and marker-evaluations per second."""
+    return dict(markers=sim.marker_count, fluid_markers=sim.fluid_count, device=sim.device,
+                wall_time=dataset.attrs["wall_time"], steps=dataset.attrs["steps"],
+                rate=dataset.attrs["marker_evaluations_per_second"])
 
 
 #: Coefficients of the dilute series of Sangani & Acrivos 1982 (Int. J. Multiphase Flow 8, 343; the simple
@@ -117,13 +123,18 @@ def array_drag_factor(volume_fraction: float) -> float:
     return 1.0 / (1.0 + sum(coefficient * cube_root**power for power, coefficient in ARRAY_DRAG_SERIES))
 
 
+def array_drag(radius: float, cell: float, viscosity: float, velocity: float) -> float:
+    """F = 6 pi mu a U K(c) [N]: the drag on each sphere of ``radius`` [m] in a simple cubic array of
+    period ``cell`` [m], fluid of ``viscosity`` [Pa s] at mean velocity ``velocity`` [m/s] through it."""
+    fraction = 4 / 3 * math.pi * radius**3 / cell**3
+    return 6 * math.pi * viscosity * radius * velocity * array_drag_factor(fraction)
+
+
 def hydrodynamic_radius(force: float, velocity: float, viscosity: float, cell: float) -> float:
     """The radius a_h [m] of the exact sphere whose array of period ``cell`` [m] feels ``force`` [N] at
     mean velocity ``velocity`` [m/s] in a fluid of ``viscosity`` [Pa s]: the root of
-    F = 6 pi mu a_h U K(4/3 pi a_h^3 / L^3)."""
-    def excess(radius: float) -> float:
-        return 6 * math.pi * viscosity * radius * velocity * array_drag_factor(4 / 3 * math.pi * radius**3 / cell**3) - force
-    return brentq(excess, 1e-6 * cell, 0.45 * cell)
+    ``array_drag(a_h, ...) = F``."""
+    return brentq(lambda radius: array_drag(radius, cell, viscosity, velocity) - force, 1e-6 * cell, 0.45 * cell)
 
 
 #: Particle Reynolds number rho U a / mu of the drag check: Stokes flow (Oseen's correction to an
@@ -146,8 +157,7 @@ def stokes_drag_config(markers_per_radius: int = 3, kernel: str = "cubic_spline"
     radius = markers_per_radius * dx
     cell = STOKES_CELL_RADII * radius
     velocity = STOKES_REYNOLDS * viscosity / (density * radius)
-    fraction = 4 / 3 * math.pi / STOKES_CELL_RADII**3
-    force = 6 * math.pi * viscosity * radius * velocity * array_drag_factor(fraction)
+    force = array_drag(radius, cell, viscosity, velocity)
     end = STOKES_END * cell**2 * density / viscosity
     return SimulationConfig(
         domain=BoxDomain(size=(cell,) * 3), spacing=dx,
@@ -168,7 +178,7 @@ def stokes_drag(config: SimulationConfig, device: str | None = None) -> pd.DataF
     sim = Simulation(config, device=device)
     fluid, sphere = config.fluid, config.bodies[0]
     radius, cell = sphere.radii[0], config.domain.size[0]
-    exact = 6 * math.pi * fluid.viscosity * radius * array_drag_factor(4 / 3 * math.pi * radius**3 / cell**3)
+    exact = array_drag(radius, cell, fluid.viscosity, 1.0)  # per unit mean velocity [N s/m]
     start = config.body_force[0] * fluid.density * cell**3 / exact
     velocities = np.zeros((sim.fluid_count, 3))
     velocities[:, 0] = start * cell**3 / (sim.fluid_count * config.spacing**3)
@@ -185,7 +195,5 @@ def stokes_drag(config: SimulationConfig, device: str | None = None) -> pd.DataF
     table.attrs.update(drag_ratio=float(window.drag_ratio.mean()), radius_ratio=float(window.radius_ratio.mean()),
                        radius_drift=float(halves[1].mean() - halves[0].mean()),
                        reynolds_number=float(fluid.density * velocity[-1] * radius / fluid.viscosity),
-                       markers=sim.marker_count, fluid_markers=sim.fluid_count, device=sim.device,
-                       wall_time=ds.attrs["wall_time"], steps=ds.attrs["steps"],
-                       rate=ds.attrs["marker_evaluations_per_second"])
+                       **run_attributes(sim, ds))
     return table
