@@ -220,6 +220,7 @@ class BatchedSimulation:
         self.time = 0.0
         self.step_count = 0
         self.previous_wall_time = 0.0  # stepping time of the sessions before the checkpoint it resumed from [s]
+        self.stepping_time = 0.0  # stepping time of every session so far, this one's once run() returns [s]
         self.restarts = 0
         self.continued_from: float | None = None  # time [s] of the shorter runs' state it went on from (extend)
         self.limits = step_limits(self.config, 0.0, float(np.linalg.norm(self.config.body_force)))
@@ -406,7 +407,7 @@ class BatchedSimulation:
             if observer is not None:
                 observer(self)
         wp.synchronize_device(self.device)
-        wall = self.previous_wall_time + wallclock.perf_counter() - start
+        wall = self.stepping_time = self.previous_wall_time + wallclock.perf_counter() - start
         evaluations = EVALUATIONS_PER_STEP[self.config.time.integrator]
         rate = self.marker_count * evaluations * self.step_count / wall if wall > 0 else 0.0
         results = []
@@ -440,7 +441,8 @@ class BatchedSimulation:
     # ---------------------------------------------------------------- checkpoints
     def save_checkpoint(self, path: str | os.PathLike, *, wall_time: float | None = None) -> None:
         """Writes the whole state of the batch to ``path`` (solver.checkpoint). wall_time: stepping
-        time so far [s] (default: that of the sessions before this one)."""
+        time so far [s] (default: every session's up to the end of the last ``run()``, so a finished
+        batch's state taken further later counts the time it took to get there)."""
         arrays = ckpt.prefixed("markers", ckpt.host_arrays(self.markers, CHECKPOINT_FIELDS))
         if self.bodies:
             arrays.update(ckpt.prefixed("bodies", ckpt.host_arrays(self.bodies, CHECKPOINT_STATE)))
@@ -454,7 +456,7 @@ class BatchedSimulation:
             time=self.time, step=self.step_count, dt=self.dt, samples_taken=self.samples_taken,
             limits=[self.limits.acoustic, self.limits.viscous, self.limits.force],
             failures=[None if f is None else [f.time, f.step, f.cause] for f in self.failures],
-            wall_time=self.previous_wall_time if wall_time is None else wall_time, restarts=self.restarts,
+            wall_time=self.stepping_time if wall_time is None else wall_time, restarts=self.restarts,
             impulse_time=self.bodies.impulse_time if self.bodies else 0.0,
             integrator=self.integrator.checkpoint_meta(), continued_from=self.continued_from,
         )
@@ -511,7 +513,7 @@ class BatchedSimulation:
         self.limits = StepLimits(*meta["limits"])
         self.failures = [None if f is None else SimulationDiverged(*f) for f in meta["failures"]]
         self.active.assign(np.array([f is None for f in self.failures], dtype=np.int32))
-        self.previous_wall_time = meta["wall_time"]
+        self.previous_wall_time = self.stepping_time = meta["wall_time"]
         self.restarts = meta["restarts"] + 1
         self.continued_from = meta["time"] if extending else meta.get("continued_from")
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from solver import BatchedSimulation, CheckpointMismatch, SimulationDiverged, StoppedAtDeadline, TimeConfig
+from solver.checkpoint import read_meta
 
 from .test_batch import DX, assert_same_run, channel, sphere
 
@@ -79,12 +80,14 @@ def test_runs_taken_further_from_their_final_state_end_as_if_run_to_the_later_en
     short.run()
     path = tmp_path / "final.npz"
     short.save_checkpoint(path)
+    assert read_meta(path)["wall_time"] == short.stepping_time > 0, "the final state counts the stepping to it"
 
     longer = BatchedSimulation(configs, device=device)
     longer.load_checkpoint(path, extend=True)
     assert longer.time == pytest.approx(5e-3) and longer.samples_taken == 3 and longer.running() == [0, 2]
     assert longer.continued_from == pytest.approx(5e-3) and short.continued_from is None
     results = longer.run()
+    assert results[0].attrs["wall_time"] > short.stepping_time, "the runs' wall time counts the shorter runs' too"
     longer.save_checkpoint(tmp_path / "later.npz")
     again = BatchedSimulation(configs, device=device)
     again.load_checkpoint(tmp_path / "later.npz")
