@@ -123,10 +123,12 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
         sim = BatchedSimulation([SimulationConfig.from_json(config_json) for _, config_json in items], device=device)
         shared.update(device=sim.device, device_name=warp.get_device(sim.device).name)
         markers = list(sim.replica_marker_counts)
+        if checkpoint is not None:
+            _resume(sim, checkpoint)
+        resumed = sim.stepping_time  # of the sessions before this one [s]
         if checkpoint is None:
             outcomes = sim.run()
         else:
-            _resume(sim, checkpoint)
             try:
                 outcomes = sim.run(checkpoint=checkpoint.path, checkpoint_interval=checkpoint.interval,
                                    stop_at=checkpoint.stop_at)
@@ -136,7 +138,7 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
                         for (run_id, _), n in zip(items, markers)]
             if checkpoint.keep_final and checkpoint.final:
                 _keep_final_state(sim, checkpoint.final)
-        start -= sim.previous_wall_time
+        start -= resumed
         shared.update(restarts=sim.restarts, continued_from=sim.continued_from)
     except Exception as exc:  # noqa: BLE001 - any failure of a batch is recorded for each of its runs, never raised
         error, wall = describe_error(exc), time.perf_counter() - start

@@ -219,8 +219,7 @@ class BatchedSimulation:
         self.samples_taken = 0
         self.time = 0.0
         self.step_count = 0
-        self.previous_wall_time = 0.0  # stepping time of the sessions before the checkpoint it resumed from [s]
-        self.stepping_time = 0.0  # stepping time of every session so far, this one's once run() returns [s]
+        self.stepping_time = 0.0  # of every session so far: a checkpoint's, with this one's once run() returns [s]
         self.restarts = 0
         self.continued_from: float | None = None  # time [s] of the shorter runs' state it went on from (extend)
         self.limits = step_limits(self.config, 0.0, float(np.linalg.norm(self.config.body_force)))
@@ -386,6 +385,7 @@ class BatchedSimulation:
         if stop_at is not None and checkpoint is None:
             raise ValueError("run(stop_at=...) needs a checkpoint to write when it stops")
         end = self.config.time.end_time
+        resumed = self.stepping_time
         start = last_save = wallclock.perf_counter()
         control = self.config.time.control_interval
         for target in self._sample_times()[self.samples_taken:]:
@@ -396,7 +396,7 @@ class BatchedSimulation:
                 stopping = stop_at is not None and wallclock.time() >= stop_at
                 if stopping or wallclock.perf_counter() - last_save >= checkpoint_interval:
                     wp.synchronize_device(self.device)
-                    self.save_checkpoint(checkpoint, wall_time=self.previous_wall_time + wallclock.perf_counter() - start)
+                    self.save_checkpoint(checkpoint, wall_time=resumed + wallclock.perf_counter() - start)
                     last_save = wallclock.perf_counter()
                 if stopping:
                     raise StoppedAtDeadline(self.time, self.step_count)
@@ -407,7 +407,7 @@ class BatchedSimulation:
             if observer is not None:
                 observer(self)
         wp.synchronize_device(self.device)
-        wall = self.stepping_time = self.previous_wall_time + wallclock.perf_counter() - start
+        wall = self.stepping_time = resumed + wallclock.perf_counter() - start
         evaluations = EVALUATIONS_PER_STEP[self.config.time.integrator]
         rate = self.marker_count * evaluations * self.step_count / wall if wall > 0 else 0.0
         results = []
@@ -513,7 +513,7 @@ class BatchedSimulation:
         self.limits = StepLimits(*meta["limits"])
         self.failures = [None if f is None else SimulationDiverged(*f) for f in meta["failures"]]
         self.active.assign(np.array([f is None for f in self.failures], dtype=np.int32))
-        self.previous_wall_time = self.stepping_time = meta["wall_time"]
+        self.stepping_time = meta["wall_time"]
         self.restarts = meta["restarts"] + 1
         self.continued_from = meta["time"] if extending else meta.get("continued_from")
 
