@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The paper's campaigns at their gpu scale on the GPU host, through the dask executor (one GPU
-# worker, runs packed into batches), then the run stores (results and statuses, no checkpoints)
-# as runs.tgz under $OUT for `pinch collect` and `pinch report` elsewhere. The campaigns run one
-# after another until the time budget (first argument, seconds) is spent; the store lives in
+# worker, runs packed into batches), then the run stores (results and statuses; no checkpoints
+# or kept final states, the 5 dx sphere pair's being 170 MB) as runs.tgz under $OUT for
+# `pinch collect` and `pinch report` elsewhere. The campaigns run one after another until the time budget (first argument, seconds) is spent; the store lives in
 # $PINCH_RUNS (default /tmp/pinch-runs, which a warm machine keeps between calls) and batches
 # checkpoint every 30 s (about 1 s to write the four spheres' 76 MB), so a campaign cut short resumes on the next
 # call where it stopped, having lost 15 s on average.
@@ -55,7 +55,7 @@ for campaign in "$@"; do
   echo "$campaign: exit ${PIPESTATUS[0]} after $((SECONDS - start)) s" | tee -a "$out/campaigns.txt"
 done
 for d in "$root"/*/; do python -m ensemble.cli status "$d" 2>&1 | tail -12; done > "$out/status.txt"
-tar -czf "$out/runs.tgz" --exclude=checkpoints -C "$(dirname "$root")" "$(basename "$root")"
+tar -czf "$out/runs.tgz" --exclude=checkpoints --exclude=final -C "$(dirname "$root")" "$(basename "$root")"
 if [ "${PINCH_STORE_OUT:-0}" = 1 ]; then
   tar -czf - --exclude=collection.nc -C "$(dirname "$root")" "$(basename "$root")" | split -b 15M -d -a 2 - "$out/store.tgz.part"
   parts=$(ls "$out"/store.tgz.part* | wc -l)
