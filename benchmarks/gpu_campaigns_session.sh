@@ -2,7 +2,8 @@
 # The paper's campaigns at their gpu scale on the GPU host, through the dask executor (one GPU
 # worker, runs packed into batches), then the run stores (results and statuses; no checkpoints
 # or kept final states, the 5 dx sphere pair's being 170 MB) as runs.tgz under $OUT for
-# `pinch collect` and `pinch report` elsewhere. The campaigns run one after another until the time budget (first argument, seconds) is spent; the store lives in
+# `pinch collect` and `pinch report` elsewhere. The campaigns run one after another until the
+# time budget (first argument, seconds) is spent; the store lives in
 # $PINCH_RUNS (default /tmp/pinch-runs, which a warm machine keeps between calls) and batches
 # checkpoint every 30 s (about 1 s to write the four spheres' 76 MB), so a campaign cut short resumes on the next
 # call where it stopped, having lost 15 s on average.
