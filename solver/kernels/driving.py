@@ -3,7 +3,8 @@
 Each replica's bulk velocity V_n = (sum of m v_x over its fluid markers + sum of M V_x over its
 bodies) / (sum of m + sum of M), with M = rho_fluid V_b the fluid a body displaces (so V_n is the
 flow rate over the cross-section, a body held in place counting as flow at rest), is reduced in
-float64 at the start of step n. In a periodic box the
+float64 at the start of step n, the markers' adds spread over slots (kernels.reduction). In a
+periodic box the
 pair forces between markers cancel in that sum, so over the last step V changed by
 dt (F_{n-1} - D) exactly, with F_{n-1} the driving acceleration that step applied and D the drag
 of the walls (and of bodies held in place) per unit mass; the step before gives D, and the
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import warp as wp
 
+from .reduction import slot_of
 from .sph import FLUID
 
 #: Steps over which a flow-rate error relaxes (f_n above).
@@ -34,27 +36,30 @@ RELAXATION_STEPS = wp.constant(50.0)
 @wp.kernel
 def add_fluid_momentum(kind: wp.array(dtype=wp.int32), replica: wp.array(dtype=wp.int32),
                        v: wp.array(dtype=wp.vec3), mass: wp.array(dtype=float),
-                       sums: wp.array2d(dtype=wp.float64)):
-    """Adds each fluid marker's axial momentum m v_x [kg m/s] and mass m [kg] to its replica's row of ``sums``."""
+                       partial: wp.array3d(dtype=wp.float64)):
+    """Adds each fluid marker's axial momentum m v_x [kg m/s] and mass m [kg] to its slot of its
+    replica's ``partial`` sums (columns 0 and 1; kernels.reduction)."""
     i = wp.tid()
     if kind[i] != FLUID:
         return
     r = replica[i]
+    s = slot_of(i)
     m = wp.float64(mass[i])
-    wp.atomic_add(sums, r, 0, m * wp.float64(v[i][0]))
-    wp.atomic_add(sums, r, 1, m)
+    wp.atomic_add(partial, r, s, 0, m * wp.float64(v[i][0]))
+    wp.atomic_add(partial, r, s, 1, m)
 
 
 @wp.kernel
 def add_body_momentum(body_replica: wp.array(dtype=wp.int32), volume: wp.array(dtype=float), fluid_density: float,
-                      velocity: wp.array(dtype=wp.vec3), sums: wp.array2d(dtype=wp.float64)):
+                      velocity: wp.array(dtype=wp.vec3), partial: wp.array3d(dtype=wp.float64)):
     """Adds each body's M V_x [kg m/s] and M [kg], M = rho_fluid V_b the mass of fluid it displaces,
-    to its replica's row of ``sums``."""
+    to its slot of its replica's ``partial`` sums (as add_fluid_momentum)."""
     k = wp.tid()
     r = body_replica[k]
+    s = slot_of(k)
     m = wp.float64(fluid_density * volume[k])
-    wp.atomic_add(sums, r, 0, m * wp.float64(velocity[k][0]))
-    wp.atomic_add(sums, r, 1, m)
+    wp.atomic_add(partial, r, s, 0, m * wp.float64(velocity[k][0]))
+    wp.atomic_add(partial, r, s, 1, m)
 
 
 @wp.kernel

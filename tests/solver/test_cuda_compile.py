@@ -33,7 +33,7 @@ def ptx(tmp_path_factory) -> dict[str, str]:
 def test_every_kernel_module_compiles_for_sm90(ptx):
     for kernel in ("fluid_rates", "xsph_correction", "shepard_density", "extrapolate_boundary", "compute_cell_keys",
                    "bce_fluid_forces", "marker_lubrication", "sphere_lubrication", "add_fluid_momentum",
-                   "update_drive"):
+                   "update_drive", "sum_slots"):
         assert kernel in ptx, f"{kernel} missing from the compiled PTX ({sorted(ptx)})"
 
 
