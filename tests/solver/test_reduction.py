@@ -25,8 +25,8 @@ def markers():
             "rho": rng.uniform(990.0, 1010.0, MARKERS).astype(np.float32)}
 
 
-def _device(arrays, name, dtype):
-    return wp.array(arrays[name], dtype=dtype, device="cpu")
+def _on(device, arrays, name, dtype):
+    return wp.array(arrays[name], dtype=dtype, device=device)
 
 
 def _by_replica(markers, values):
@@ -35,13 +35,13 @@ def _by_replica(markers, values):
     return np.bincount(markers["replica"][fluid], weights=np.asarray(values, np.float64)[fluid], minlength=REPLICAS)
 
 
-def test_momentum_and_mass_sums_match_the_host_and_marker_i_adds_to_slot_i_mod_slots(markers):
-    partial = reduction.partial_sums(REPLICAS, 2, "cpu")
-    sums = wp.zeros((REPLICAS, 2), dtype=wp.float64, device="cpu")
-    wp.launch(dk.add_fluid_momentum, dim=MARKERS, device="cpu",
-              inputs=[_device(markers, "kind", wp.int32), _device(markers, "replica", wp.int32),
-                      _device(markers, "v", wp.vec3), _device(markers, "mass", float), partial])
-    wp.launch(reduction.sum_slots, dim=sums.shape, device="cpu", inputs=[partial, sums])
+def test_momentum_and_mass_sums_match_the_host_and_marker_i_adds_to_slot_i_mod_slots(markers, device):
+    partial = reduction.partial_sums(REPLICAS, 2, device)
+    sums = wp.zeros((REPLICAS, 2), dtype=wp.float64, device=device)
+    wp.launch(dk.add_fluid_momentum, dim=MARKERS, device=device,
+              inputs=[_on(device, markers, "kind", wp.int32), _on(device, markers, "replica", wp.int32),
+                      _on(device, markers, "v", wp.vec3), _on(device, markers, "mass", float), partial])
+    wp.launch(reduction.sum_slots, dim=sums.shape, device=device, inputs=[partial, sums])
     mass = markers["mass"].astype(np.float64)
     expected = np.stack([_by_replica(markers, mass * markers["v"][:, 0]), _by_replica(markers, mass)], axis=1)
     np.testing.assert_allclose(sums.numpy(), expected, rtol=1e-12)
@@ -51,12 +51,12 @@ def test_momentum_and_mass_sums_match_the_host_and_marker_i_adds_to_slot_i_mod_s
     np.testing.assert_allclose(partial.numpy()[:, :, 1], slots, rtol=1e-12)
 
 
-def test_fluid_volume_sum_matches_the_host(markers):
-    partial = reduction.partial_sums(REPLICAS, 1, "cpu")
-    sums = wp.zeros((REPLICAS, 1), dtype=wp.float64, device="cpu")
-    wp.launch(volume.add_fluid_volume, dim=MARKERS, device="cpu",
-              inputs=[_device(markers, "kind", wp.int32), _device(markers, "replica", wp.int32),
-                      _device(markers, "mass", float), _device(markers, "rho", float), partial])
-    wp.launch(reduction.sum_slots, dim=sums.shape, device="cpu", inputs=[partial, sums])
+def test_fluid_volume_sum_matches_the_host(markers, device):
+    partial = reduction.partial_sums(REPLICAS, 1, device)
+    sums = wp.zeros((REPLICAS, 1), dtype=wp.float64, device=device)
+    wp.launch(volume.add_fluid_volume, dim=MARKERS, device=device,
+              inputs=[_on(device, markers, "kind", wp.int32), _on(device, markers, "replica", wp.int32),
+                      _on(device, markers, "mass", float), _on(device, markers, "rho", float), partial])
+    wp.launch(reduction.sum_slots, dim=sums.shape, device=device, inputs=[partial, sums])
     expected = _by_replica(markers, markers["mass"].astype(np.float64) / markers["rho"])
     np.testing.assert_allclose(sums.numpy()[:, 0], expected, rtol=1e-12)
