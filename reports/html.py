@@ -278,6 +278,37 @@ def _lift_section(metrics: dict, images: dict[str, bytes]) -> str:
     return "".join(parts)
 
 
+#: A report lists the slip and spin of each body up to this many bodies, and only the medians per motion beyond.
+MOTION_ROWS = 24
+
+
+def _motion_section(metrics: dict) -> str:
+    m = metrics["motion"]
+    lateral = metrics["domain"]["lateral"]
+    values = ("lateral_position", "shear_reynolds_number", "slip_ratio", "faxen_slip_ratio", "spin_ratio",
+              "inertial_spin_ratio")
+    header = [lateral, "Re_s", "slip", "slip by Faxén", "spin", "spin in simple shear"]
+    parts = [f"<h2>Slip and spin</h2><p>Each moving body against the undisturbed flow at its centre: the run's "
+             f"laminar profile, scaled to the flow rate it measured, at the centre's {lateral}; means over the last "
+             f"{number(m['window'])} of its run: slip, its x-velocity over the fluid's there; spin, its angular "
+             "velocity along half the local vorticity over half the vorticity (1: it turns with the fluid, 0: it does "
+             "not turn); Re_s = s a&sup2; &rho; / &mu;, s the local shear rate. Yardsticks for a free sphere: Faxén's "
+             "law U = u + (a&sup2;/6) &nabla;&sup2;u (Stokes flow) and the spin in an unbounded simple shear at small "
+             "Re_s, 1 &minus; 0.108 Re_s<sup>3/2</sup> (Meibohm et al. 2016, Phys. Rev. Fluids 1, 084203); neither "
+             "holds walls or the profile's curvature (<code>analysis.motion</code>).</p>",
+             "<h3>Medians per motion</h3>"
+             + _table(["motion", "shape", "bodies"] + header,
+                      [[g["motion"], g["shape"], g["bodies"]] + [g[v] for v in values] for g in m["groups"]],
+                      numeric=set(range(2, 9)))]
+    if len(m["bodies"]) <= MOTION_ROWS:
+        parts.append("<h3>Bodies</h3>" + _table(["run", "body", "motion", "shape"] + header,
+                                                 [[b["run_id"], b["body"], b["motion"], b["shape"]] + [b[v] for v in values]
+                                                  for b in m["bodies"]], numeric={1} | set(range(4, 10))))
+    else:
+        parts.append(f'<p class="muted">{len(m["bodies"])} bodies: each one\'s in metrics.json.</p>')
+    return "".join(parts)
+
+
 def _provenance_section(metrics: dict) -> str:
     p = metrics["provenance"]
     rows = [["campaign file", p["campaign_file"] or "–"], ["campaign file sha256", p["campaign_file_sha256"] or "–"],
@@ -338,6 +369,8 @@ def render(metrics: dict, images: dict[str, bytes]) -> str:
         parts.append("<h2>Trajectories</h2>" + _figure("trajectories", images["trajectories"]))
     if "lift" in metrics:
         parts.append(_lift_section(metrics, images))
+    if "motion" in metrics:
+        parts.append(_motion_section(metrics))
     if "distributions" in metrics:
         parts.append(_distribution_section(metrics, images))
         parts.append(_equilibrium_section(metrics))

@@ -1,5 +1,5 @@
 """Every number a report shows, computed once from a collection: distributions, equilibria, comparisons, lift
-profiles of held bodies, profile errors.
+profiles of held bodies, the bodies' slip and spin, profile errors.
 
 The report's figures and HTML read these results; ``metrics.json`` is their JSON form.
 """
@@ -27,7 +27,8 @@ class Results:
     share the swept parameter's value (one group, "all runs", without a parameter); ``groups`` holds
     (value, equilibrium, conditions) likewise for a swept parameter. Bodies held at a lateral
     position enter ``lift`` (``analysis.lift_profile``) and ``lift_crossings``, not the distributions
-    and equilibria: their position is imposed, not reached.
+    and equilibria: their position is imposed, not reached. ``motion`` holds each moving body's late-time slip
+    and spin against the undisturbed flow at its centre (``analysis.motion_summary``).
     """
 
     collection: xr.Dataset
@@ -43,6 +44,7 @@ class Results:
     notes: list[str] = field(default_factory=list)
     lift: xr.Dataset | None = None
     lift_crossings: tuple[analysis.LiftCrossing, ...] = ()
+    motion: list[dict] = field(default_factory=list)
 
 
 def has_bodies(collection: xr.Dataset) -> bool:
@@ -169,6 +171,43 @@ def _drive_ratio(run: xr.Dataset, sampled: np.ndarray) -> float:
     values = values[np.isfinite(values)]
     start = float(run["body_force_x"])
     return float(np.mean(values)) / start if len(values) and start else float("nan")
+
+
+#: The bodies' motions whose slip and spin a report shows: every one but "fixed" (a body held in place does not move).
+MOVING = ("free", "no_rotation", "lateral_held", "lateral_held_no_rotation", "")
+#: What ``motion_rows`` gives of each body.
+MOTION_VALUES = ("lateral_position", "shear_reynolds_number", "slip_ratio", "faxen_slip_ratio", "spin_ratio",
+                 "inertial_spin_ratio")
+
+
+def motion_rows(collection: xr.Dataset, window: float) -> list[dict]:
+    """Per moving body of a pipe or channel run, its late-time slip and spin and the theories' yardsticks
+    (``analysis.motion``); none for other domains."""
+    if (not has_bodies(collection) or dimensionless.domain_kind(collection) not in ("pipe", "channel")
+            or "analytic_velocity_profile" not in collection.variables):
+        return []
+    summary = analysis.motion_summary(collection, window=window)
+    motions = summary["motion"].values if "motion" in summary else np.full(summary["slip_ratio"].shape, "")
+    shapes = np.broadcast_to(collection["body_shape"].values, summary["slip_ratio"].shape)
+    rows = []
+    for r in range(summary.sizes["run"]):
+        for b in range(summary.sizes["body"]):
+            motion = str(motions[r, b])
+            if motion not in MOVING or not math.isfinite(float(summary["lateral_position"].values[r, b])):
+                continue
+            rows.append({"run_id": str(collection["run_id"].values[r]), "body": b, "motion": motion or "free",
+                         "shape": str(shapes[r, b]), **{name: float(summary[name].values[r, b]) for name in MOTION_VALUES}})
+    return rows
+
+
+def motion_groups(rows: list[dict]) -> list[dict]:
+    """The medians of ``motion_rows`` per motion and shape, with the number of bodies."""
+    groups = []
+    for key in sorted({(row["motion"], row["shape"]) for row in rows}):
+        members = [row for row in rows if (row["motion"], row["shape"]) == key]
+        groups.append({"motion": key[0], "shape": key[1], "bodies": len(members),
+                       **{name: _median(row[name] for row in members) for name in MOTION_VALUES}})
+    return groups
 
 
 def campaign_seed(collection: xr.Dataset) -> int:
@@ -301,6 +340,7 @@ def analyse(collection: xr.Dataset, settings: AnalysisSettings, references: list
         results.overall = analysis.equilibrium(free, window=settings.equilibrium_window, **options)
         results.comparisons = _compare(results)
     results.velocity_errors = velocity_errors(collection)
+    results.motion = motion_rows(collection, settings.equilibrium_window)
     return results
 
 
@@ -354,6 +394,9 @@ def to_metrics(results: Results, provenance: dict, figure_files: dict[str, str])
     }
     if results.lift is not None:
         metrics["lift"] = lift_metrics(results)
+    if results.motion:
+        metrics["motion"] = {"window": results.settings.equilibrium_window, "groups": motion_groups(results.motion),
+                             "bodies": results.motion}
     if results.distributions:
         first = results.distributions[0][1]
         metrics["distributions"] = {

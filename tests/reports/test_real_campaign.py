@@ -58,6 +58,12 @@ def test_report_of_a_real_campaign(tmp_path):
     manifest = json.loads((root / "tiny_spheres" / "manifest.json").read_text())
     assert len({run["id"] for run in manifest["runs"]}) == 3
     assert "tiny_spheres" in page and (root / "tiny_spheres" / "collection.nc").exists()
+    # 10 ms into the start-up from rest (R^2/nu = 1 s) the fluid off the wall moves as a plug that the body force
+    # accelerates; a neutrally buoyant sphere there moves with it (within 5%, at 2 markers a radius), and the plug
+    # does not turn, so the spin has no yardstick (None)
+    bodies = metrics["motion"]["bodies"]
+    assert len(bodies) == 3 and all(abs(b["slip_ratio"] - 1) < 0.05 for b in bodies), bodies
+    assert all(b["spin_ratio"] is None and b["shear_reynolds_number"] < 1e-3 for b in bodies), bodies
 
 
 def test_a_report_is_rebuilt_from_the_data_it_keeps_once_its_store_is_gone(tmp_path):

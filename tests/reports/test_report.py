@@ -124,6 +124,47 @@ def test_held_bodies_give_a_lift_profile_and_no_stable_positions_of_their_own(tm
         assert text in page
 
 
+def test_slip_and_spin_of_moving_bodies_against_the_undisturbed_flow(tmp_path):
+    """Three spheres a run at r/R 0.4, 0.6, 0.7: a free one moving and turning with the fluid at its centre (slip and
+    spin 1), one not rotating (spin 0) and one fixed, which the section leaves out; per body and per motion, with
+    the numbers on the page those of metrics.json. A sweep of about 70 bodies shows the medians alone."""
+    from analysis import undisturbed_flow
+
+    times = np.linspace(0.0, 0.4, 21)
+    runs = []
+    for seed in (1, 2):
+        lateral = np.tile([0.4, 0.6, 0.7], (len(times), 1))
+        travel = np.cumsum(np.full_like(lateral, 1e-4), axis=0)
+        ds = run_dataset(times, lateral, travel, motions=["free", "no_rotation", "fixed"], seed=seed)
+        flow = undisturbed_flow(ds).isel(run=0)
+        velocity, omega = ds["body_velocity"].values.copy(), ds["body_angular_velocity"].values.copy()
+        velocity[:, :2, 0] = flow["velocity"].values[:, :2]
+        omega[:, 0] = flow["half_vorticity"].values[:, 0]
+        ds["body_velocity"] = ds["body_velocity"].copy(data=velocity)
+        ds["body_angular_velocity"] = ds["body_angular_velocity"].copy(data=omega)
+        runs.append({"dataset": ds})
+    out = tmp_path / "report"
+    page, metrics = check_agreement(out, build_report(write_campaign(tmp_path, runs, name="moving", analysis={
+        "figures": ["trajectories", "velocity_profile"], "resamples": 200}), out),
+                                    ["trajectories", "velocity_profile"])
+    bodies = metrics["motion"]["bodies"]
+    assert [(b["body"], b["motion"]) for b in bodies] == [(0, "free"), (1, "no_rotation")] * 2
+    assert [b["slip_ratio"] for b in bodies] == pytest.approx([1.0] * 4)
+    assert [b["spin_ratio"] for b in bodies] == pytest.approx([1.0, 0.0] * 2)
+    assert [b["lateral_position"] for b in bodies] == pytest.approx([0.4, 0.6] * 2)
+    groups = {g["motion"]: g for g in metrics["motion"]["groups"]}
+    assert groups["free"]["bodies"] == 2 and groups["free"]["shape"] == "sphere"
+    assert 0.98 < groups["free"]["faxen_slip_ratio"] < 1 and 0.9 < groups["no_rotation"]["inertial_spin_ratio"] < 1
+    assert "Slip and spin" in page and "Meibohm" in page and "<h3>Bodies</h3>" in page
+
+    sweep_out = tmp_path / "sweep"
+    sweep_page, sweep = check_agreement(sweep_out, build_report(pipe_sweep(tmp_path / "s"), sweep_out),
+                                        ["trajectories", "distributions", "band_width", "stable_position",
+                                         "velocity_profile"])
+    assert len(sweep["motion"]["bodies"]) > 24 and "<h3>Bodies</h3>" not in sweep_page
+    assert sum(g["bodies"] for g in sweep["motion"]["groups"]) == len(sweep["motion"]["bodies"])
+
+
 def test_user_reference_csv_is_compared_and_cited(tmp_path):
     curve = tmp_path / "segre_L069.csv"
     rows = "\n".join(f"distribution,digitised S&S,0.69,{x:.2f},{d},area_density,My digitisation of S&S 1962,"
