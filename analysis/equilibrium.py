@@ -95,11 +95,13 @@ class Equilibrium:
 
 def _check_window(window: float) -> None:
     if not 0 < window <= 1:
-        raise ValueError(f"equilibrium_window must lie in (0, 1], got {window!r}")
+        raise ValueError(f"the late-time window (analysis.equilibrium_window) must lie in (0, 1], got {window!r}")
 
 
-def _window_mask(ds: xr.Dataset, lateral: xr.DataArray, window: float) -> xr.DataArray:
-    """True at the samples in the last ``window`` fraction of each run's sampled time span."""
+def late_window(ds: xr.Dataset, lateral: xr.DataArray, window: float) -> xr.DataArray:
+    """True at the samples in the last ``window`` fraction of each run's sampled time span (the samples where any
+    body has a ``lateral`` position), the window every late-time mean of a run is taken over."""
+    _check_window(window)
     sampled = lateral.notnull().any("body")
     times = ds["time"].where(sampled)
     start, end = times.min("time"), times.max("time")
@@ -108,18 +110,16 @@ def _window_mask(ds: xr.Dataset, lateral: xr.DataArray, window: float) -> xr.Dat
 
 def late_time_positions(ds: xr.Dataset, window: float = 0.25) -> xr.DataArray:
     """Each body's mean r/R (or y/w) over the last ``window`` fraction of its run, dims (run, body)."""
-    _check_window(window)
     lateral = dimensionless.lateral_position(ds)
-    mean = lateral.where(_window_mask(ds, lateral, window)).mean("time")
+    mean = lateral.where(late_window(ds, lateral, window)).mean("time")
     return mean.transpose("run", "body").assign_attrs(
         long_name=f"mean {dimensionless.lateral_label(ds)} over the last {window:g} of the run", units="1")
 
 
 def late_time_drift(ds: xr.Dataset, window: float = 0.25) -> xr.DataArray:
     """How far each body moved in r/R (or y/w) across the averaging window (last minus first sample)."""
-    _check_window(window)
     lateral = dimensionless.lateral_position(ds)
-    inside = lateral.where(_window_mask(ds, lateral, window)).transpose("run", "body", "time").values
+    inside = lateral.where(late_window(ds, lateral, window)).transpose("run", "body", "time").values
     finite = np.isfinite(inside)
     first = np.argmax(finite, axis=-1)[..., None]
     last = (inside.shape[-1] - 1 - np.argmax(finite[..., ::-1], axis=-1))[..., None]

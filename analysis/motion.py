@@ -32,6 +32,7 @@ import numpy as np
 import xarray as xr
 
 from . import dimensionless
+from .equilibrium import late_window
 
 #: Half vorticities smaller than this fraction of the profile's largest (at the wall) leave the spin ratio
 #: undefined (NaN): on the pipe axis or the channel's centreline the fluid does not turn.
@@ -189,14 +190,9 @@ def motion_summary(ds: xr.Dataset, *, window: float = 0.25) -> xr.Dataset:
     """Per run and body, the means over the last ``window`` fraction of the run's sampled span of the lateral
     position, ``slip_ratio``, ``spin_ratio``, ``shear_reynolds_number`` and, for spheres, ``faxen_slip_ratio`` and
     ``inertial_spin_ratio`` (of the mean Re_s); ``motion`` where the runs record it. Dims (run, body)."""
-    if not 0 < window <= 1:
-        raise ValueError(f"window must lie in (0, 1], got {window!r}")
     many = _with_runs(ds)
     lateral = dimensionless.lateral_position(many)
-    sampled = lateral.notnull().any("body")
-    times = many["time"].where(sampled)
-    start, end = times.min("time"), times.max("time")
-    late = sampled & (many["time"] >= end - window * (end - start))
+    late = late_window(many, lateral, window)
     reynolds = shear_reynolds_number(ds).where(late).mean("time")
     summary = xr.Dataset({
         "lateral_position": lateral.where(late).mean("time"),

@@ -184,5 +184,5 @@ def test_summary_averages_the_last_window_of_each_run_of_a_collection(tmp_path):
     assert list(summary["motion"].values[:, 0]) == ["free", "free"]
     single = motion.motion_summary(runs[0]["dataset"], window=0.25)
     assert float(single["slip_ratio"][0, 0]) == pytest.approx(late_full.mean(), rel=1e-9)
-    with pytest.raises(ValueError, match="window"):
+    with pytest.raises(ValueError, match="late-time window .* must lie in"):
         motion.motion_summary(collection, window=0.0)
