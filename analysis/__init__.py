@@ -13,8 +13,7 @@ from .equilibrium import (Annulus, Equilibrium, equilibrium, equilibrium_by_para
                           late_time_positions)
 from .lift import (LiftCrossing, batch_means_interval, has_held_bodies, held_mask, lateral_force, lift_case_keys,
                    lift_cases, lift_equilibria, lift_profile, outward_direction, without_held_bodies)
-from .motion import (faxen_slip_ratio, inertial_spin_ratio, motion_summary, profile_at, shear_reynolds_number,
-                     slip_ratio, spin_ratio, undisturbed_flow)
+from .motion import inertial_spin_ratio, motion_summary, profile_at, relative_motion, undisturbed_flow
 from .reference import Reference, load_reference, load_references, shipped_references
 from .settings import AnalysisSettings, settings_from_table
 
@@ -22,9 +21,8 @@ __all__ = [
     "AnalysisSettings", "Annulus", "Equilibrium", "LiftCrossing", "Reference", "band_width_curve", "batch_means_interval",
     "TrajectoryComparison", "collect", "compare_distribution", "compare_equilibrium", "compare_inner_annulus",
     "compare_trajectory", "distribution_from_positions",
-    "equilibrium", "equilibrium_by_parameter", "equilibrium_from_positions", "faxen_slip_ratio", "find_annuli",
-    "has_held_bodies", "inertial_spin_ratio", "motion_summary", "profile_at", "shear_reynolds_number",
-    "slip_ratio", "spin_ratio", "undisturbed_flow",
+    "equilibrium", "equilibrium_by_parameter", "equilibrium_from_positions", "find_annuli",
+    "has_held_bodies", "inertial_spin_ratio", "motion_summary", "profile_at", "relative_motion", "undisturbed_flow",
     "held_mask", "late_time_positions", "lateral_force", "lift_case_keys", "lift_cases", "lift_equilibria", "lift_profile",
     "load_reference", "load_references", "outward_direction", "radial_distribution", "read_manifest", "run_conditions",
     "settings_from_table", "shipped_references", "without_held_bodies", "write_collection",

@@ -9,7 +9,7 @@ steady profile. The measured profile would not do: near a body its mean holds th
 a = 5 dx in a pipe, the shear at the sphere's radius 2% below the laminar one; for a cylinder spanning its channel,
 far more). Per body and sample:
 
-- ``slip_ratio``: the body's x-velocity over u at its centre (1: it moves with the fluid there);
+- ``slip_ratio`` (``relative_motion``): the body's x-velocity over u at its centre (1: it moves with the fluid there);
 - ``spin_ratio``: the component of its angular velocity along half the local vorticity, over half the vorticity
   (1: it turns with the fluid, as a free sphere or cylinder does in Stokes flow; 0: it does not turn). With
   u = u(r) e_x in a pipe (axis y = z = 0) the vorticity is u'(r) (0, z, -y) / r; with u = u(y) e_x in a channel,
@@ -137,47 +137,39 @@ def undisturbed_flow(ds: xr.Dataset) -> xr.Dataset:
                        "wall_half_vorticity": (dims, wall)}, coords=coords | {"component": ["x", "y", "z"]})
 
 
-def slip_ratio(ds: xr.Dataset) -> xr.DataArray:
-    """Each body's x-velocity over the undisturbed u at its centre (NaN where u = 0), dims (run, time, body)."""
-    u = undisturbed_flow(ds)["velocity"]
-    along = _with_runs(ds)["body_velocity"].sel(component="x", drop=True)
-    return (along / u.where(u != 0)).transpose("run", "time", "body").assign_attrs(
-        long_name="body x-velocity over the undisturbed flow's at its centre", units="1")
-
-
-def spin_ratio(ds: xr.Dataset) -> xr.DataArray:
-    """omega . w / |w|^2 with w half the undisturbed vorticity at the centre (NaN where |w| is below
-    MIN_VORTICITY_FRACTION of the wall's), dims (run, time, body)."""
-    flow = undisturbed_flow(ds)
-    w = flow["half_vorticity"]
-    w2 = (w**2).sum("component")
-    turning = (np.sqrt(w2) >= MIN_VORTICITY_FRACTION * flow["wall_half_vorticity"]) & (w2 > 0)
-    omega = _with_runs(ds)["body_angular_velocity"]
-    return ((omega * w).sum("component") / w2.where(turning)).transpose("run", "time", "body").assign_attrs(
-        long_name="angular velocity over half the undisturbed vorticity at the centre", units="1")
-
-
-def shear_reynolds_number(ds: xr.Dataset) -> xr.DataArray:
-    """Re_s = s a^2 rho / mu at each body's centre (s the undisturbed shear rate, a the body size), dims (run, time, body)."""
-    many = _with_runs(ds)
-    rho, mu = dimensionless.physical(many, "density"), dimensionless.physical(many, "viscosity")
-    reynolds = undisturbed_flow(ds)["shear_rate"] * dimensionless.body_size(many) ** 2 * rho / mu
-    return reynolds.transpose("run", "time", "body").assign_attrs(long_name="shear Reynolds number", units="1")
-
-
 def _spheres(ds: xr.Dataset) -> xr.DataArray:
     """True for the bodies that are spheres."""
     return ds["body_shape"] == "sphere" if "body_shape" in ds.variables else xr.DataArray(False)
 
 
-def faxen_slip_ratio(ds: xr.Dataset) -> xr.DataArray:
-    """A free sphere's slip by Faxen's law, 1 + a^2 lap u / (6 u) at its centre (NaN for other shapes)."""
+def relative_motion(ds: xr.Dataset) -> xr.Dataset:
+    """Per body and sample, dims (run, time, body), from one evaluation of ``undisturbed_flow``:
+
+    - ``slip_ratio``: the body's x-velocity over u at its centre (NaN where u = 0);
+    - ``spin_ratio``: omega . w / |w|^2 with w half the undisturbed vorticity there (NaN where |w| is below
+      MIN_VORTICITY_FRACTION of the wall's);
+    - ``shear_reynolds_number``: Re_s = s a^2 rho / mu (s the undisturbed shear rate, a the body size);
+    - ``faxen_slip_ratio``: a free sphere's slip by Faxen's law, 1 + a^2 lap u / (6 u) (NaN for other shapes).
+    """
     many = _with_runs(ds)
-    flow = undisturbed_flow(ds)
-    u = flow["velocity"]
-    ratio = 1 + dimensionless.body_size(many) ** 2 * flow["laplacian"] / (6 * u.where(u != 0))
-    return ratio.where(_spheres(many)).transpose("run", "time", "body").assign_attrs(
-        long_name="Faxen's slip ratio of a sphere", units="1")
+    flow = undisturbed_flow(many)
+    u, w = flow["velocity"], flow["half_vorticity"]
+    w2 = (w**2).sum("component")
+    turning = (np.sqrt(w2) >= MIN_VORTICITY_FRACTION * flow["wall_half_vorticity"]) & (w2 > 0)
+    size = dimensionless.body_size(many)
+    rho, mu = dimensionless.physical(many, "density"), dimensionless.physical(many, "viscosity")
+    moving = u.where(u != 0)
+    ratios = xr.Dataset({
+        "slip_ratio": (many["body_velocity"].sel(component="x", drop=True) / moving).assign_attrs(
+            long_name="body x-velocity over the undisturbed flow's at its centre", units="1"),
+        "spin_ratio": ((many["body_angular_velocity"] * w).sum("component") / w2.where(turning)).assign_attrs(
+            long_name="angular velocity over half the undisturbed vorticity at the centre", units="1"),
+        "shear_reynolds_number": (flow["shear_rate"] * size**2 * rho / mu).assign_attrs(
+            long_name="shear Reynolds number", units="1"),
+        "faxen_slip_ratio": (1 + size**2 * flow["laplacian"] / (6 * moving)).where(_spheres(many)).assign_attrs(
+            long_name="Faxen's slip ratio of a sphere", units="1"),
+    })
+    return ratios.transpose("run", "time", "body")
 
 
 def inertial_spin_ratio(reynolds):
@@ -193,15 +185,9 @@ def motion_summary(ds: xr.Dataset, *, window: float = 0.25) -> xr.Dataset:
     many = _with_runs(ds)
     lateral = dimensionless.lateral_position(many)
     late = late_window(many, lateral, window)
-    reynolds = shear_reynolds_number(ds).where(late).mean("time")
-    summary = xr.Dataset({
-        "lateral_position": lateral.where(late).mean("time"),
-        "slip_ratio": slip_ratio(ds).where(late).mean("time"),
-        "spin_ratio": spin_ratio(ds).where(late).mean("time"),
-        "shear_reynolds_number": reynolds,
-        "faxen_slip_ratio": faxen_slip_ratio(ds).where(late).mean("time"),
-        "inertial_spin_ratio": inertial_spin_ratio(reynolds).where(_spheres(many)),
-    })
+    means = relative_motion(many).where(late).mean("time")
+    summary = xr.Dataset({"lateral_position": lateral.where(late).mean("time")}).merge(means)
+    summary["inertial_spin_ratio"] = inertial_spin_ratio(means["shear_reynolds_number"]).where(_spheres(many))
     if "body_motion" in many.variables:
         summary["motion"] = many["body_motion"]
     return summary.transpose("run", "body").assign_attrs(window=window, lateral_label=dimensionless.lateral_label(ds))

@@ -94,7 +94,8 @@ def test_a_body_moving_and_turning_with_the_fluid_has_ratios_of_one_and_a_still_
     omega[:, 2] = -2 * flow["half_vorticity"].values[:, 2]
     ds["body_velocity"] = ds["body_velocity"].copy(data=velocity)
     ds["body_angular_velocity"] = ds["body_angular_velocity"].copy(data=omega)
-    slip, spin = motion.slip_ratio(ds).isel(run=0).values, motion.spin_ratio(ds).isel(run=0).values
+    ratios = motion.relative_motion(ds).isel(run=0)
+    slip, spin = ratios["slip_ratio"].values, ratios["spin_ratio"].values
     assert np.allclose(slip[:, 0], 1.0) and np.allclose(slip[:, 1], 0.0)
     assert np.allclose(spin[:, 0], 1.0) and np.allclose(spin[:, 1], 0.0) and np.allclose(spin[:, 2], -2.0)
 
@@ -103,7 +104,7 @@ def test_on_the_axis_the_fluid_does_not_turn_and_the_spin_ratio_is_undefined():
     """At r/R = 0.01 half the vorticity is 1% of the wall's, below MIN_VORTICITY_FRACTION: NaN, not a huge ratio."""
     ds = pipe_run([0.01, 0.5])
     ds["body_angular_velocity"][:] = 1e-3
-    ratio = motion.spin_ratio(ds).isel(run=0)
+    ratio = motion.relative_motion(ds)["spin_ratio"].isel(run=0)
     assert np.isnan(ratio.values[:, 0]).all() and np.isfinite(ratio.values[:, 1]).all()
 
 
@@ -137,16 +138,16 @@ def test_theory_yardsticks_of_a_sphere_and_none_for_a_cylinder():
     rho / mu; a cylinder gets NaN for both yardsticks."""
     ds = pipe_run([0.0, 0.6], body_radius=TABLE3["body_radius"])
     a, R = TABLE3["body_radius"], TABLE3["radius"]
-    faxen = motion.faxen_slip_ratio(ds).isel(run=0, time=0).values
+    faxen = motion.relative_motion(ds)["faxen_slip_ratio"].isel(run=0, time=0).values
     assert faxen[0] == pytest.approx(1 - (2 / 3) * (a / R) ** 2, rel=1e-9)
     assert motion.inertial_spin_ratio(0.0) == 1.0
     assert motion.inertial_spin_ratio(np.array([1.0]))[0] == pytest.approx(0.892)
     V = mean_velocity()
-    reynolds = motion.shear_reynolds_number(ds).isel(run=0, time=0).values
+    reynolds = motion.relative_motion(ds)["shear_reynolds_number"].isel(run=0, time=0).values
     assert reynolds[1] == pytest.approx(4 * V * 0.6 / R * a**2 * TABLE3["density"] / TABLE3["viscosity"], rel=1e-9)
     channel = run_dataset(TIMES, np.full((len(TIMES), 1), 0.3), np.zeros((len(TIMES), 1)), domain="channel",
                           shapes="cylinder", depth=4e-4)
-    assert np.isnan(motion.faxen_slip_ratio(channel).values).all()
+    assert np.isnan(motion.relative_motion(channel)["faxen_slip_ratio"].values).all()
     assert np.isnan(motion.motion_summary(channel)["inertial_spin_ratio"].values).all()
 
 
