@@ -10,6 +10,8 @@ import base64
 import html
 import json
 
+from .metrics import MOTION_VALUES
+
 CSS = """
 body { font-family: Georgia, 'DejaVu Serif', serif; max-width: 1150px; margin: 2em auto; padding: 0 1em;
        color: #222; line-height: 1.4; }
@@ -285,8 +287,7 @@ MOTION_ROWS = 24
 def _motion_section(metrics: dict) -> str:
     m = metrics["motion"]
     lateral = metrics["domain"]["lateral"]
-    values = ("lateral_position", "shear_reynolds_number", "slip_ratio", "faxen_slip_ratio", "spin_ratio",
-              "inertial_spin_ratio")
+    values = MOTION_VALUES
     header = [lateral, "Re_s", "slip", "slip by Faxén", "spin", "spin in simple shear"]
     parts = [f"<h2>Slip and spin</h2><p>Each moving body against the undisturbed flow at its centre: the run's "
              f"laminar profile, scaled to the flow rate it measured, at the centre's {lateral}; means over the last "

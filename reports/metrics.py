@@ -173,7 +173,8 @@ def _drive_ratio(run: xr.Dataset, sampled: np.ndarray) -> float:
     return float(np.mean(values)) / start if len(values) and start else float("nan")
 
 
-#: The bodies' motions whose slip and spin a report shows: every one but "fixed" (a body held in place does not move).
+#: The bodies' motions whose slip and spin a report shows: every one but "fixed" (a body held in place does not move),
+#: and "" of runs that predate body_motion, shown as "not recorded".
 MOVING = ("free", "no_rotation", "lateral_held", "lateral_held_no_rotation", "")
 #: What ``motion_rows`` gives of each body.
 MOTION_VALUES = ("lateral_position", "shear_reynolds_number", "slip_ratio", "faxen_slip_ratio", "spin_ratio",
@@ -195,7 +196,7 @@ def motion_rows(collection: xr.Dataset, window: float) -> list[dict]:
             motion = str(motions[r, b])
             if motion not in MOVING or not math.isfinite(float(summary["lateral_position"].values[r, b])):
                 continue
-            rows.append({"run_id": str(collection["run_id"].values[r]), "body": b, "motion": motion or "free",
+            rows.append({"run_id": str(collection["run_id"].values[r]), "body": b, "motion": motion or "not recorded",
                          "shape": str(shapes[r, b]), **{name: float(summary[name].values[r, b]) for name in MOTION_VALUES}})
     return rows
 
