@@ -54,8 +54,7 @@ class Driving:
         history[:, [1, 4, 5]] = config.body_force[0]
         self.history = wp.array(history, dtype=wp.float64, device=device)
         self._target = wp.array(np.full(replicas, target), dtype=wp.float64, device=device)
-        self._partial = reduction.partial_sums(replicas, 2, device)
-        self._sums = wp.zeros((replicas, 2), dtype=wp.float64, device=device)
+        self._momentum = reduction.SlotSums(replicas, 2, device)
 
     def update(self, markers, bodies, time_step: wp.array, weights: wp.array, active: wp.array) -> None:
         """Sets the driving acceleration of the step of time_step[0] [s] about to be taken from the
@@ -63,15 +62,15 @@ class Driving:
         rates of this step and the two before by ``weights``; nothing without hold_flow_rate."""
         if not self.hold:
             return
-        self._partial.zero_()
+        self._momentum.reset()
         wp.launch(dk.add_fluid_momentum, dim=markers.count, device=self.device,
-                  inputs=[markers.kind, markers.replica, markers.v, markers.mass, self._partial])
+                  inputs=[markers.kind, markers.replica, markers.v, markers.mass, self._momentum.partial])
         if bodies:
             wp.launch(dk.add_body_momentum, dim=bodies.count, device=self.device,
-                      inputs=[bodies.replica, bodies.volume, bodies.fluid_density, bodies.velocity, self._partial])
-        wp.launch(reduction.sum_slots, dim=self._sums.shape, device=self.device, inputs=[self._partial, self._sums])
+                      inputs=[bodies.replica, bodies.volume, bodies.fluid_density, bodies.velocity,
+                              self._momentum.partial])
         wp.launch(dk.update_drive, dim=self.history.shape[0], device=self.device,
-                  inputs=[self._sums, self._target, time_step, weights, active, self.history, self.body_force])
+                  inputs=[self._momentum.total(), self._target, time_step, weights, active, self.history, self.body_force])
         if bodies:
             wp.launch(dk.drive_bodies, dim=bodies.count, device=self.device,
                       inputs=[bodies.replica, bodies.volume, bodies.fluid_density, self.body_force,

@@ -119,8 +119,7 @@ class Integrator:
                              f"(Warp's CPU capture misplaces strided views; solver.integrator)")
         self.capture = capture
         self.fluid_volume = self._fluid_volumes(active.shape[0]) if conserve_volume else None
-        self._volume_partial = reduction.partial_sums(active.shape[0], 1, device) if conserve_volume else None
-        self._volume_sums = wp.zeros((active.shape[0], 1), dtype=wp.float64, device=device) if conserve_volume else None
+        self._volume_sums = reduction.SlotSums(active.shape[0], 1, device) if conserve_volume else None
         self.time_step = wp.zeros(1, dtype=float, device=device)
         self.weights = wp.array([1.0, 0.0, 0.0], dtype=float, device=device)
         self._time_step_value: float | None = None
@@ -166,11 +165,9 @@ class Integrator:
         self._launch(sph.shepard_density, [g, m.position_mass, m.replica, m.velocity_density, m.kind, p, rho_new])
         wp.copy(m.rho, rho_new)
         if self.fluid_volume is not None:
-            self._volume_partial.zero_()
-            self._launch(volume.add_fluid_volume, [m.kind, m.replica, m.mass, m.rho, self._volume_partial])
-            wp.launch(reduction.sum_slots, dim=self._volume_sums.shape, inputs=[self._volume_partial, self._volume_sums],
-                      device=self.device)
-            self._launch(volume.restore_fluid_volume, [m.kind, m.replica, self.active, self._volume_sums,
+            self._volume_sums.reset()
+            self._launch(volume.add_fluid_volume, [m.kind, m.replica, m.mass, m.rho, self._volume_sums.partial])
+            self._launch(volume.restore_fluid_volume, [m.kind, m.replica, self.active, self._volume_sums.total(),
                                                        self.fluid_volume, m.rho])
 
     def sort(self, also=()) -> None:

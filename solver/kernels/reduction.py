@@ -26,11 +26,6 @@ def slot_of(i: int):
     return i % REDUCTION_SLOTS
 
 
-def partial_sums(replicas: int, columns: int, device) -> wp.array:
-    """Zeroed slots of float64 partial sums, (replicas, REDUCTION_SLOTS, columns)."""
-    return wp.zeros((replicas, REDUCTION_SLOTS, columns), dtype=wp.float64, device=device)
-
-
 @wp.kernel
 def sum_slots(partial: wp.array3d(dtype=wp.float64), sums: wp.array2d(dtype=wp.float64)):
     """sums[r, c] = the sum over slots s of partial[r, s, c] (launched over (replicas, columns))."""
@@ -40,3 +35,21 @@ def sum_slots(partial: wp.array3d(dtype=wp.float64), sums: wp.array2d(dtype=wp.f
         total += partial[r, s, c]
     sums[r, c] = total
 
+
+class SlotSums:
+    """Per-replica float64 sums over ``columns`` values: ``partial`` (replicas, REDUCTION_SLOTS, columns), which the
+    adding kernels write through ``slot_of``, and ``sums`` (replicas, columns), their totals."""
+
+    def __init__(self, replicas: int, columns: int, device):
+        self.device = device
+        self.partial = wp.zeros((replicas, REDUCTION_SLOTS, columns), dtype=wp.float64, device=device)
+        self.sums = wp.zeros((replicas, columns), dtype=wp.float64, device=device)
+
+    def reset(self) -> None:
+        """Zeroes the slots before the adding kernels run."""
+        self.partial.zero_()
+
+    def total(self) -> wp.array:
+        """Adds the slots up into ``sums`` and returns it."""
+        wp.launch(sum_slots, dim=self.sums.shape, device=self.device, inputs=[self.partial, self.sums])
+        return self.sums

@@ -36,12 +36,12 @@ def _by_replica(markers, values):
 
 
 def test_momentum_and_mass_sums_match_the_host_and_marker_i_adds_to_slot_i_mod_slots(markers, device):
-    partial = reduction.partial_sums(REPLICAS, 2, device)
-    sums = wp.zeros((REPLICAS, 2), dtype=wp.float64, device=device)
+    slot_sums = reduction.SlotSums(REPLICAS, 2, device)
+    partial = slot_sums.partial
     wp.launch(dk.add_fluid_momentum, dim=MARKERS, device=device,
               inputs=[_on(device, markers, "kind", wp.int32), _on(device, markers, "replica", wp.int32),
                       _on(device, markers, "v", wp.vec3), _on(device, markers, "mass", float), partial])
-    wp.launch(reduction.sum_slots, dim=sums.shape, device=device, inputs=[partial, sums])
+    sums = slot_sums.total()
     mass = markers["mass"].astype(np.float64)
     expected = np.stack([_by_replica(markers, mass * markers["v"][:, 0]), _by_replica(markers, mass)], axis=1)
     np.testing.assert_allclose(sums.numpy(), expected, rtol=1e-12)
@@ -52,11 +52,10 @@ def test_momentum_and_mass_sums_match_the_host_and_marker_i_adds_to_slot_i_mod_s
 
 
 def test_fluid_volume_sum_matches_the_host(markers, device):
-    partial = reduction.partial_sums(REPLICAS, 1, device)
-    sums = wp.zeros((REPLICAS, 1), dtype=wp.float64, device=device)
+    slot_sums = reduction.SlotSums(REPLICAS, 1, device)
     wp.launch(volume.add_fluid_volume, dim=MARKERS, device=device,
               inputs=[_on(device, markers, "kind", wp.int32), _on(device, markers, "replica", wp.int32),
-                      _on(device, markers, "mass", float), _on(device, markers, "rho", float), partial])
-    wp.launch(reduction.sum_slots, dim=sums.shape, device=device, inputs=[partial, sums])
+                      _on(device, markers, "mass", float), _on(device, markers, "rho", float), slot_sums.partial])
+    sums = slot_sums.total()
     expected = _by_replica(markers, markers["mass"].astype(np.float64) / markers["rho"])
     np.testing.assert_allclose(sums.numpy()[:, 0], expected, rtol=1e-12)
