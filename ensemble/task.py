@@ -123,12 +123,12 @@ def run_batch(items: list[tuple[str, str]], device: str | None = None,
         sim = BatchedSimulation([SimulationConfig.from_json(config_json) for _, config_json in items], device=device)
         shared.update(device=sim.device, device_name=warp.get_device(sim.device).name)
         markers = list(sim.replica_marker_counts)
-        if checkpoint is not None:
-            _resume(sim, checkpoint)
-        resumed = sim.stepping_time  # of the sessions before this one [s]
         if checkpoint is None:
+            resumed = 0.0
             outcomes = sim.run()
         else:
+            _resume(sim, checkpoint)
+            resumed = sim.stepping_time  # of the sessions before this one [s]
             try:
                 outcomes = sim.run(checkpoint=checkpoint.path, checkpoint_interval=checkpoint.interval,
                                    stop_at=checkpoint.stop_at)
