@@ -10,7 +10,7 @@ the periodic health checks. Cases:
   largest also gets a breakdown of the step by phase;
 - ``batch:RxN``: R replicas of the ``pipe:N`` run in one BatchedSimulation;
 - ``campaign:FILE:SCALE``: every run of a campaign at a scale in one batch (they must share a
-  batch, as the executor would pack them), with the campaign's own scheme and kernel: how fast a
+  batch, as the executor would pack them), with the campaign's own scheme, kernel and C: how fast a
   campaign steps, bodies and all, against the pipes without bodies;
 - ``segre_silberberg``: Table 3's pipe (R = 5.6 mm, a = 0.4 mm, Re = 60, 3 markers per sphere
   radius) with 8 free spheres at 0.1 % volume fraction (periodic length 21.8 mm), reported also as
@@ -139,10 +139,13 @@ def phases(sim, repeats: int = 20) -> dict:
 
 
 def run_case(case: str, steps: int, device: str, reach: int | None = None, capture: bool = False,
-             integrator: str = "midpoint", kernel: str = "cubic_spline") -> dict:
+             integrator: str = "midpoint", kernel: str = "cubic_spline", courant: float | None = None) -> dict:
     """Times ``steps`` steps of ``case``; reach: neighbour cells per search radius (default the
     solver's); capture: steps replayed from captured CUDA graphs; integrator: the time
-    integration scheme (solver.integrator); kernel: the SPH kernel (FluidConfig.kernel)."""
+    integration scheme (solver.integrator); kernel: the SPH kernel (FluidConfig.kernel); courant:
+    the acoustic safety factor C of the time step (TimeConfig.courant; None: the config's own). A
+    step costs the same whatever its length, so C changes the simulated seconds per GPU-hour, not
+    the marker-evaluations per second."""
     import warp as wp
 
     from solver import BatchedSimulation
@@ -151,7 +154,8 @@ def run_case(case: str, steps: int, device: str, reach: int | None = None, captu
 
     configs = configs_of(case)
     if not case.startswith("campaign:"):
-        configs = [c.replace(time=dataclasses.replace(c.time, integrator=integrator),
+        time_options = {"integrator": integrator} | ({"courant": courant} if courant is not None else {})
+        configs = [c.replace(time=dataclasses.replace(c.time, **time_options),
                              fluid=dataclasses.replace(c.fluid, kernel=kernel)) for c in configs]
     wp.init()
     cuda = wp.get_device(device).is_cuda
@@ -177,6 +181,7 @@ def run_case(case: str, steps: int, device: str, reach: int | None = None, captu
         "device": device, "device_name": wp.get_device(device).name, "warp_version": wp.__version__,
         "reach": sim.cells.grid.reach, "captured_steps": sim.integrator.capture,
         "integrator": sim.config.time.integrator, "kernel": sim.config.fluid.kernel,
+        "courant": sim.config.time.courant,
     }
     if case == "segre_silberberg":
         per_hour = (sim.time - t0) / wall * 3600.0
@@ -192,7 +197,8 @@ def _line(r: dict) -> str:
     mem = f"{r['gpu_bytes_per_marker']:.0f}" if r["gpu_bytes_per_marker"] is not None else "-"
     text = (f"{r['case']:<18} {r['markers']:>9} markers {r['replicas']:>3} repl  {r['ms_per_step']:8.2f} ms/step  "
             f"{r['marker_evaluations_per_s']:.3e} marker-evals/s  {mem:>4} B/marker  {r['device_name']}  "
-            f"reach {r.get('reach', '?')}  {r.get('integrator', 'midpoint')}  {r.get('kernel', 'cubic_spline')}"
+            f"reach {r.get('reach', '?')}  {r.get('integrator', 'midpoint')}  {r.get('kernel', 'cubic_spline')}  "
+            f"C {r.get('courant', 0.25):g}"
             f"{'  captured' if r.get('captured_steps') else ''}")
     if "simulated_seconds_per_gpu_hour" in r:
         text += (f"\n{'':<18} {r['simulated_seconds_per_gpu_hour']:.3g} simulated s per GPU-hour; "
@@ -214,22 +220,27 @@ def main(argv=None) -> int:
                         help="time integration scheme(s), comma-separated: every case runs with each (solver.integrator)")
     parser.add_argument("--kernel", default="cubic_spline",
                         help="SPH kernel(s), comma-separated: every case runs with each (FluidConfig.kernel)")
+    parser.add_argument("--courant", default=None,
+                        help="acoustic safety factor(s) C, comma-separated: every case runs with each "
+                             "(default: the config's own, TimeConfig.courant)")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
     if args.case:  # child process: one case, JSON on the last line of stdout
         case, steps = args.case.rsplit("@", 1)
+        courant = float(args.courant) if args.courant else None
         print(json.dumps(run_case(case, int(steps), args.device, args.reach, args.capture, args.integrator,
-                                  args.kernel)))
+                                  args.kernel, courant)))
         return 0
 
     results = []
-    variants = list(itertools.product(args.integrator.split(","), args.kernel.split(",")))
-    for integrator, kernel in variants:
+    courants = args.courant.split(",") if args.courant else [None]
+    variants = list(itertools.product(args.integrator.split(","), args.kernel.split(","), courants))
+    for integrator, kernel, courant in variants:
         for case in args.cases.split(","):
             if case.startswith("campaign:"):
-                if (integrator, kernel) != variants[0]:
-                    continue  # its own scheme and kernel: once
+                if (integrator, kernel, courant) != variants[0]:
+                    continue  # its own scheme, kernel and C: once
                 steps = args.steps or 200
             else:
                 size = float(case.partition(":")[2].split("x")[-1]) if ":" in case else 9e5
@@ -238,6 +249,7 @@ def main(argv=None) -> int:
             cmd += ["--reach", str(args.reach)] if args.reach else []
             cmd += ["--capture"] if args.capture else []
             cmd += ["--integrator", integrator, "--kernel", kernel]
+            cmd += ["--courant", courant] if courant else []
             done = subprocess.run(cmd, capture_output=True, text=True)
             if done.returncode != 0:
                 print(done.stderr[-3000:], file=sys.stderr)

@@ -85,14 +85,17 @@ def steps(config) -> int:
 def measured_rate(path: Path) -> Rate:
     """The rate from a benchmarks/throughput.py JSON file ({"results": [{"markers", "marker_evaluations_per_s"}]}),
     from its rows measured as campaigns step: at the default neighbour reach, with the steps launched
-    (a run replays captured steps only when asked, solver.simulation), with the default kernel; rows
+    (a run replays captured steps only when asked, solver.simulation), with the default kernel and C
+    (a step costs the same whatever its length, so other C's rows repeat the sizes' rates); rows
     that timed a campaign's own batch (case campaign:FILE:SCALE) describe that campaign, not a size."""
+    from solver.config import TimeConfig
     from solver.neighbours import DEFAULT_REACH
 
     data = json.loads(Path(path).read_text(encoding="utf-8"))
-    rows = [r for r in data.get("results", [])  # as campaigns step: default reach and kernel, steps launched
+    rows = [r for r in data.get("results", [])  # as campaigns step: default reach, kernel and C, steps launched
             if r.get("reach", DEFAULT_REACH) == DEFAULT_REACH and not r.get("captured_steps", False)
-            and r.get("kernel", "cubic_spline") == "cubic_spline" and not r.get("case", "").startswith("campaign:")]
+            and r.get("kernel", "cubic_spline") == "cubic_spline" and not r.get("case", "").startswith("campaign:")
+            and r.get("courant", TimeConfig.courant) == TimeConfig.courant]
     if not rows or not all("markers" in r and "marker_evaluations_per_s" in r for r in rows):
         raise ValueError(f"{path}: no results with markers and marker_evaluations_per_s")
     devices = ", ".join(sorted({r.get("device_name", "?") for r in rows}))

@@ -84,3 +84,22 @@ def test_a_campaign_is_timed_once_as_its_runs_step_and_the_estimate_leaves_it_ou
     rate = measured_rate(out)
     assert rate.at(timed["markers"], "adams_bashforth3") == pytest.approx(pipe["marker_evaluations_per_s"], rel=1e-12)
     assert not rate.measured_with("midpoint")
+
+
+def test_courant_variants_change_the_simulated_time_per_step_and_the_estimate_reads_the_default_ones(tmp_path):
+    """--courant 0.25,0.6 times each case at each acoustic safety factor: the step is 0.6 / 0.25 times
+    as long (the acoustic limit sets it) and the JSON names C; pinch estimate takes the default C's
+    rows only, since a step's cost does not depend on its length."""
+    import json
+
+    from ensemble.estimate import measured_rate
+
+    out = tmp_path / "throughput.json"
+    assert throughput.main(["--device", "cpu", "--cases", "pipe:2e3", "--steps", "2",
+                            "--integrator", "adams_bashforth3", "--courant", "0.25,0.6", "--out", str(out)]) == 0
+    results = json.loads(out.read_text())["results"]
+    assert [r["courant"] for r in results] == [0.25, 0.6]
+    assert results[1]["time_step_s"] / results[0]["time_step_s"] == pytest.approx(0.6 / 0.25, rel=1e-4)  # steps land on samples
+    default = results[0]
+    assert measured_rate(out).at(default["markers"], "adams_bashforth3") == pytest.approx(
+        default["marker_evaluations_per_s"], rel=1e-12)
