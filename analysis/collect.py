@@ -334,13 +334,18 @@ def _netcdf_attribute(value):
 
 
 def write_collection(dataset: xr.Dataset, path) -> Path:
-    """Write a collection as netCDF4 (compressed floats) via a temporary file renamed into place."""
+    """Write a collection as netCDF4 (compressed floats) via a temporary file renamed into place.
+
+    The encodings the runs' files carried are dropped: concatenated, the collection keeps the first
+    run's, whose fixed string width (a body_motion of "free") would cut "no_rotation" to "no_r".
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     out = dataset.copy()
     out.attrs = {k: _netcdf_attribute(v) for k, v in dataset.attrs.items() if v is not None}
     for name in out.variables:
         out[name].attrs = {k: _netcdf_attribute(v) for k, v in out[name].attrs.items() if v is not None}
+        out[name].encoding = {}  # the first run's file's: its string widths would cut the other runs' strings
     encoding = {name: {"zlib": True, "complevel": 4} for name, var in out.data_vars.items() if var.dtype.kind == "f"}
     temporary = path.with_name(path.name + ".partial")
     out.to_netcdf(temporary, engine="netcdf4", format="NETCDF4", encoding=encoding)

@@ -109,3 +109,22 @@ def test_runs_that_diverged_enter_only_on_request_flagged_and_still_failed(tmp_p
     assert "step 40" in json.loads(ds.attrs["run_errors_json"])[ids[1]]
     samples = ds["body_radial_position"].sel(run=ds["run_id"] == ids[1]).squeeze()
     assert np.isfinite(samples.values[:5]).all() and np.isnan(samples.values[5:]).all()
+
+
+def test_strings_of_every_run_survive_the_netcdf_round_trip(tmp_path):
+    """The solver writes body_motion as fixed-width strings, so the first run's file says 4 characters
+    ("free"); the collection written from it must still hold the second run's "no_rotation" whole."""
+    times = np.linspace(0.0, 1.0, 3)
+    runs = []
+    for i, motion in enumerate(["free", "no_rotation"]):
+        lateral, travel = migrating(times, np.array([0.62]), 0.6, 1.0, mean_velocity())
+        ds = run_dataset(times, lateral, travel, seed=i)
+        runs.append({"dataset": ds.assign(body_motion=("body", np.array([motion]))),
+                     "parameters": {"base.body.motion": motion}})
+    campaign = write_campaign(tmp_path, runs, parameters=["base.body.motion"])
+    collected = collect(campaign)
+    assert collected["body_motion"].values.tolist() == [["free"], ["no_rotation"]]
+    path = write_collection(collected, tmp_path / "collection.nc")
+    with xr.open_dataset(path, engine="netcdf4") as back:
+        assert back["body_motion"].values.tolist() == [["free"], ["no_rotation"]]
+        assert back["body_shape"].values.tolist() == [["sphere"], ["sphere"]]
