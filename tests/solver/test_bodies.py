@@ -409,11 +409,12 @@ def test_cylinder_drift_converges_with_the_acoustic_time_step(device):
     trajectory by up to 1% (reports/README.md, scales cpu_time_step and cpu_courant_long), so the
     default stays 0.25. The Adams-Bashforth scheme at C = 0.4 (141 steps of one rate evaluation
     each, a quarter of the midpoint rule's evaluations at 0.25) drifts 1.16e-3 w, 2.0% from the
-    midpoint rule at 0.25."""
+    midpoint rule at 0.25; at C = 0.6 (94 steps, segre_silberberg's paper_fast scale) 4.4% from it,
+    as close as the midpoint rule at 0.4."""
     base = _held_cylinder("free")
     width, t_star = base.domain.width, convective_time(base.domain, base.fluid, base.body_force)
     displacements, steps = {}, {}
-    for scheme, courant in (("midpoint", 0.25), ("midpoint", 0.4), ("adams_bashforth3", 0.4)):
+    for scheme, courant in (("midpoint", 0.25), ("midpoint", 0.4), ("adams_bashforth3", 0.4), ("adams_bashforth3", 0.6)):
         config = dataclasses.replace(base, time=dataclasses.replace(base.time, courant=courant, integrator=scheme))
         sim = Simulation(config, device=device)
         steps[scheme, courant] = 0
@@ -428,6 +429,8 @@ def test_cylinder_drift_converges_with_the_acoustic_time_step(device):
     assert reference > 8e-4
     assert displacements["midpoint", 0.4] == pytest.approx(reference, rel=0.1)
     assert displacements["adams_bashforth3", 0.4] == pytest.approx(reference, rel=0.05)
+    assert steps["midpoint", 0.25] / steps["adams_bashforth3", 0.6] == pytest.approx(2.4, rel=0.05)
+    assert displacements["adams_bashforth3", 0.6] == pytest.approx(reference, rel=0.1)
 
 
 def test_laterally_held_body_without_rotation_neither_moves_across_nor_turns(device):
