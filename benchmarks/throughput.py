@@ -198,7 +198,7 @@ def _line(r: dict) -> str:
     text = (f"{r['case']:<18} {r['markers']:>9} markers {r['replicas']:>3} repl  {r['ms_per_step']:8.2f} ms/step  "
             f"{r['marker_evaluations_per_s']:.3e} marker-evals/s  {mem:>4} B/marker  {r['device_name']}  "
             f"reach {r.get('reach', '?')}  {r.get('integrator', 'midpoint')}  {r.get('kernel', 'cubic_spline')}  "
-            f"C {r.get('courant', 0.25):g}"
+            f"C {r.get('courant', '?')}"
             f"{'  captured' if r.get('captured_steps') else ''}")
     if "simulated_seconds_per_gpu_hour" in r:
         text += (f"\n{'':<18} {r['simulated_seconds_per_gpu_hour']:.3g} simulated s per GPU-hour; "
