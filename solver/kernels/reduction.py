@@ -3,8 +3,9 @@
 A kernel that atomically adds each of a replica's N markers' values to one entry serialises the
 N adds on that address: on an H100 the 1.76e6 fluid markers of two a = 5 dx spheres, two float64
 adds each into two replicas' two sums, took the step from 6.6 ms to 12.0 ms when the flow rate was
-held (single_sphere:gpu_finer_steady, 2026-12-22). Marker i adds instead to slot i mod
-REDUCTION_SLOTS of its replica's row of ``partial`` (a warp's 32 lanes to 32 addresses, each slot
+held (single_sphere:gpu_finer_steady, 2026-12-22); with the slots, 6.0 ms against 11.35 before on an
+H200, the unheld step being 5.6 (reports/benchmarks/h200_courant_and_flow_rate_slots.json). Marker i
+adds instead to slot i mod REDUCTION_SLOTS of its replica's row of ``partial`` (a warp's 32 lanes to 32 addresses, each slot
 receiving N / REDUCTION_SLOTS adds), and ``sum_slots`` then adds the slots up, one thread per replica
 and column. The sum is the same up to the order of float64 additions, which atomics leave open anyway.
 """
