@@ -9,12 +9,14 @@ advance. Two rate evaluations a step.
 ``adams_bashforth3``: one rate evaluation a step. Velocities, densities and the bodies' velocities
 and orientations take the third-order Adams-Bashforth combination of the rates now and of the two
 steps before (weights for unequal steps from the quadratic through the three rates); positions
-take x + dt u + dt^2 / 2 dv/dt (second order without a history). Why it may serve: every migration
-run's step is the acoustic limit C h / (c_s + |v|max), 1/8 to 1/17 of the viscous one, and for the
-acoustic modes (eigenvalues on the imaginary axis) this scheme damps (|amplification| < 1 up to
+take x + dt u + dt^2 / 2 dv/dt (second order without a history). Why it may serve: a migration
+run's step is the acoustic limit C h / (c_s + |v|max), under the midpoint rule 1/8 to 1/17 of the
+viscous one, and for the acoustic modes (eigenvalues on the imaginary axis) this scheme damps (|amplification| < 1 up to
 |dt lambda| = 0.72) where the midpoint rule grows slowly (1 + (dt lambda)^4 / 8), so at the same C it
 takes half the evaluations. On the negative real axis (viscous damping) it is stable to 6/11
-instead of 2, so its viscous limit is 3/11 of the midpoint rule's (VISCOUS_STABILITY). The
+instead of 2, so its viscous limit is 3/11 of the midpoint rule's, less a margin of 0.9 that a
+diverged run showed it needs (VISCOUS_STABILITY): at a = 6 dx on the sphere at C = 0.6 that limit,
+not the acoustic one, sets the step. The
 history goes when steps change length by more than MAX_STEP_RATIO (the step before a sample
 time is cut short) and at the start: those steps take first and second order. It is not the
 paper's scheme; what it changes in a migration run is measured in README ("The time step").
@@ -52,9 +54,15 @@ from .state import DeviceMarkers
 #: Force (rate) evaluations per time step of each scheme (TimeConfig.integrator).
 EVALUATIONS_PER_STEP = {"midpoint": 2, "adams_bashforth3": 1}
 
-#: Each scheme's stable interval on the negative real axis over the midpoint rule's (2): it scales
-#: the viscous limit of the time step (Adams-Bashforth 3: 6/11).
-VISCOUS_STABILITY = {"midpoint": 1.0, "adams_bashforth3": 3.0 / 11.0}
+#: The one-evaluation scheme's viscous limit below its real-axis interval's: at 3/11 of the midpoint
+#: rule's exactly (nu dt / h^2 = 0.0341, where the limit bound, C = 0.6) the a = 6 dx sphere of
+#: single_sphere diverged twice within 1800 steps (H100, 2026-12-22, its Mach number past 0.5), while at
+#: a = 5 dx nu dt / h^2 = 0.0323 ran 78 600 steps; 0.9 of 3/11 is 0.0307, below both.
+ADAMS_BASHFORTH_VISCOUS_MARGIN = 0.9
+
+#: Each scheme's stable interval on the negative real axis over the midpoint rule's (2), the
+#: Adams-Bashforth scheme's (6/11) times its margin: it scales the viscous limit of the time step.
+VISCOUS_STABILITY = {"midpoint": 1.0, "adams_bashforth3": ADAMS_BASHFORTH_VISCOUS_MARGIN * 3.0 / 11.0}
 
 #: Consecutive steps whose lengths differ by more than this factor start the Adams-Bashforth history afresh.
 MAX_STEP_RATIO = 2.0

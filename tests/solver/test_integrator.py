@@ -100,10 +100,14 @@ def test_adams_bashforth_history_starts_afresh_after_a_step_of_another_length(de
     assert sim.markers.x0 is None, "a one-step scheme keeps no start state"
 
 
-def test_adams_bashforth_viscous_limit_is_three_elevenths_of_the_midpoint_rules():
+def test_adams_bashforth_viscous_limit_is_below_the_viscous_number_a_run_diverged_at():
     """The scheme is stable on the negative real axis to 6/11 (the midpoint rule to 2), so its
-    viscous limit is 3/11 as long; the acoustic limit is the same."""
+    viscous limit is at most 3/11 as long; the acoustic limit is the same. At 3/11 exactly, nu dt /
+    h^2 = 0.0341, the a = 6 dx sphere of single_sphere diverged twice on a GPU, where 0.0323 (a = 5 dx)
+    ran 78 600 steps: the limit must lie below the stable run's viscous number."""
     config = sphere_in_box()
     midpoint, multistep = (step_limits(c, 1e-3, 1.0) for c in (config, adams_bashforth(config)))
-    assert multistep.viscous == pytest.approx(3 / 11 * midpoint.viscous, rel=1e-12)
+    h, nu = config.smoothing_length, config.fluid.kinematic_viscosity
+    assert multistep.viscous * nu / h**2 < 0.0323 < 3 / 11 * midpoint.viscous * nu / h**2
+    assert multistep.viscous == pytest.approx(0.9 * 3 / 11 * midpoint.viscous, rel=1e-12)
     assert multistep.acoustic == midpoint.acoustic
