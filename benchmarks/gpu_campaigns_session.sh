@@ -56,6 +56,9 @@ for campaign in "$@"; do
   echo "$campaign: exit ${PIPESTATUS[0]} after $((SECONDS - start)) s" | tee -a "$out/campaigns.txt"
 done
 for d in "$root"/*/; do python -m ensemble.cli status "$d" 2>&1 | tail -12; done > "$out/status.txt"
+# the runs in progress as of their last checkpoint (interim.nc, which runs.tgz leaves checkpoints out for); without
+# this, runs.tgz carries the interim.nc of whichever collect ran last, a call or more behind
+for d in "$root"/*/; do python -m ensemble.cli collect "$d" --in-progress -o "$out/$(basename "$d")_in_progress.nc" 2>&1 | tail -1; done
 tar -czf "$out/runs.tgz" --exclude=checkpoints --exclude=final -C "$(dirname "$root")" "$(basename "$root")"
 if [ "${PINCH_STORE_OUT:-0}" = 1 ]; then
   tar -czf - --exclude=collection.nc -C "$(dirname "$root")" "$(basename "$root")" | split -b 15M -d -a 2 - "$out/store.tgz.part"
