@@ -111,3 +111,40 @@ def test_adams_bashforth_viscous_limit_is_below_the_viscous_number_a_run_diverge
     assert multistep.viscous * nu / h**2 < 0.0323 < 3 / 11 * midpoint.viscous * nu / h**2
     assert multistep.viscous == pytest.approx(0.9 * 3 / 11 * midpoint.viscous, rel=1e-12)
     assert multistep.acoustic == midpoint.acoustic
+
+
+def viscous_sphere_in_box(integrator: str, step_over_limit: float) -> SimulationConfig:
+    """A sphere moving in a periodic box of Wendland fluid viscous enough that the scheme's viscous
+    limit sets the step (c_s dt / h = 0.4 there, the acoustic limit at C = 0.6 being 1.5 times as
+    long), run at ``step_over_limit`` times that limit."""
+    sphere = BodyConfig.sphere(3 * DX, (6.3 * DX, 6 * DX, 6 * DX), velocity=(2e-3, 3e-4, 0.0))
+    fluid = FluidConfig(reference_velocity=2e-3, kernel="wendland_c2")
+    time = TimeConfig(end_time=1.0, sample_interval=1.0, integrator=integrator, courant=0.6)
+    config = SimulationConfig(domain=BoxDomain(size=(12 * DX,) * 3), spacing=DX, fluid=fluid, time=time, bodies=(sphere,))
+    h = config.smoothing_length
+    viscous_number = step_limits(config, 0.0, 0.0).viscous * config.fluid.kinematic_viscosity / h**2
+    kinematic = viscous_number * config.sound_speed * h / 0.4
+    config = config.replace(fluid=dataclasses.replace(fluid, viscosity=kinematic * fluid.density))
+    step = step_over_limit * step_limits(config, 0.0, 0.0).viscous
+    return config.replace(time=dataclasses.replace(time, fixed_time_step=step))
+
+
+@pytest.mark.parametrize("integrator", ["midpoint", "adams_bashforth3"])
+def test_each_scheme_is_stable_at_its_viscous_limit_and_diverges_well_beyond_it(device, integrator):
+    """The viscous limit (Morris et al. 1997's 0.125 h^2 / nu, times the scheme's real-axis
+    stability and margin: solver.integrator) is a real stability bound of the SPH viscous term with
+    a body in the flow, not a loose one: 300 steps at it stay bounded, while at 1.45 times it the run
+    diverges within 300 steps (on this box the midpoint rule diverged from 1.12 times its limit, the
+    Adams-Bashforth scheme from 1.3). The margin below the edge is what the 6 dx sphere in a pipe,
+    which diverged at the unmargined 3/11, lacked."""
+    from solver import SimulationDiverged
+
+    sim = Simulation(viscous_sphere_in_box(integrator, 1.0), device=device)
+    start = np.abs(sim.fluid_state()["v"]).max()
+    for _ in range(300):
+        sim.step()
+    assert np.abs(sim.fluid_state()["v"]).max() < 2e-3 + start
+    sim = Simulation(viscous_sphere_in_box(integrator, 1.45), device=device)
+    with pytest.raises(SimulationDiverged):
+        for _ in range(300):
+            sim.step()
