@@ -68,14 +68,29 @@ class Cost:
     gpu_hours: float
     batch: int          # index of the run's batch, in the order pinch run submits them
     batch_markers: int  # the batch's total markers, at which the rate is taken
+    limit: str = ""     # what sets the step: "acoustic", "viscous", "force" or "fixed" (step_limit)
+
+
+def _developed_flow_limits(config):
+    from solver.simulation import step_limits
+
+    return step_limits(config, config.reference_velocity, float(np.linalg.norm(config.body_force)))
+
+
+def step_limit(config) -> str:
+    """Which limit sets the developed flow's step: "acoustic", "viscous" or "force" (solver.simulation.step_limits),
+    or "fixed" (time.fixed_time_step). A run whose step is the viscous limit gains nothing from a larger C,
+    and under the Adams-Bashforth scheme costs up to 4 times the steps of the midpoint rule's viscous limit."""
+    if config.time.fixed_time_step:
+        return "fixed"
+    lim = _developed_flow_limits(config)
+    return min((lim.acoustic, "acoustic"), (lim.viscous, "viscous"), (lim.force, "force"))[1]
 
 
 def steps(config) -> int:
     """Time steps to the end time at the developed flow's stable step, shortened to land on sample times."""
-    from solver.simulation import step_limits
-
     t = config.time
-    dt = t.fixed_time_step or step_limits(config, config.reference_velocity, float(np.linalg.norm(config.body_force))).stable
+    dt = t.fixed_time_step or _developed_flow_limits(config).stable
     full = int(math.floor(t.end_time / t.sample_interval + 1e-9))
     rest = t.end_time - full * t.sample_interval
     per_interval = math.ceil(t.sample_interval / dt - 1e-9)
@@ -235,20 +250,21 @@ def estimate(runs, rate: Rate, batch_markers: int = 0) -> list[Cost]:
         evaluations = float(markers) * EVALUATIONS_PER_STEP[run.config.time.integrator] * n
         index, total = batch_of[run.id]
         hours = evaluations / rate.at(total, run.config.time.integrator) / 3600.0
-        costs.append(Cost(run.id, markers, n, evaluations, hours, index, total))
+        costs.append(Cost(run.id, markers, n, evaluations, hours, index, total, step_limit(run.config)))
     return costs
 
 
 def table(runs, costs: list[Cost], rate: Rate, batch_markers: int = 0) -> str:
     """The estimate as text: one line per run, the total, the rate used and the batches assumed."""
-    lines = [f"{'run':<10} {'replica':>7} {'markers':>10} {'steps':>10} {'marker-evals':>13} {'GPU-h':>9}  parameters"]
+    lines = [f"{'run':<10} {'replica':>7} {'markers':>10} {'steps':>10} {'step set by':>11} {'marker-evals':>13} "
+             f"{'GPU-h':>9}  parameters"]
     for run, c in zip(runs, costs):
         params = ", ".join(f"{k}={v}" for k, v in run.parameters.items())
-        lines.append(f"{c.run_id:<10} {run.replica:>7} {c.markers:>10} {c.steps:>10} {c.evaluations:>13.3g} "
+        lines.append(f"{c.run_id:<10} {run.replica:>7} {c.markers:>10} {c.steps:>10} {c.limit:>11} {c.evaluations:>13.3g} "
                      f"{c.gpu_hours:>9.3g}  {params}")
     total_evals = sum(c.evaluations for c in costs)
     total_hours = sum(c.gpu_hours for c in costs)
-    lines.append(f"{'total':<10} {len(costs):>7} {'':>10} {sum(c.steps for c in costs):>10} {total_evals:>13.3g} "
+    lines.append(f"{'total':<10} {len(costs):>7} {'':>10} {sum(c.steps for c in costs):>10} {'':>11} {total_evals:>13.3g} "
                  f"{total_hours:>9.3g}")
     lines.append(f"rate: {rate.source}")
     if batch_markers <= 1:

@@ -72,3 +72,24 @@ def test_a_committed_report_s_scale_still_expands_to_its_runs(manifest_path):
     campaign = CAMPAIGNS_DIR / f"{manifest['campaign']}.toml"
     expanded = expand(load_campaign(campaign, manifest["scale"]))
     assert sorted(r.id for r in expanded) == sorted(r["id"] for r in manifest["runs"])
+
+
+def test_the_estimate_names_the_limit_that_sets_each_runs_step():
+    """single_sphere's resolution study under the Adams-Bashforth scheme at C = 0.6: at a = 3 and 4 dx
+    the acoustic limit sets the step, at 5 and 6 dx the scheme's viscous limit (which grows as dx^2, the
+    acoustic one as dx); under the midpoint rule, whose viscous limit is 1 / (0.9 * 3/11) times as long,
+    the acoustic one at 6 dx too. A fixed step is named as such."""
+    import dataclasses
+
+    from ensemble.estimate import step_limit
+
+    runs = expand(load_campaign(CAMPAIGNS_DIR / "single_sphere.toml", "gpu_resolution_from_above"))
+    by_resolution = {run.parameters["base.markers_per_body_radius"]: run.config for run in runs}
+    assert [step_limit(by_resolution[n]) for n in (3, 4, 5, 6)] == ["acoustic", "acoustic", "viscous", "viscous"]
+    finest = by_resolution[6]
+    midpoint = finest.replace(time=dataclasses.replace(finest.time, integrator="midpoint"))
+    assert step_limit(midpoint) == "acoustic"
+    fixed = finest.replace(time=dataclasses.replace(finest.time, fixed_time_step=1e-6))
+    assert step_limit(fixed) == "fixed"
+    (cost,) = estimate([runs[0]], find_rate(rate=2e8))
+    assert cost.limit == "acoustic"

@@ -11,7 +11,7 @@ import sys
 import pytest
 
 from ensemble.cli import build_parser, main
-from ensemble.estimate import DEFAULT_RATE, MarkerCounts, estimate, find_rate, steps
+from ensemble.estimate import DEFAULT_RATE, MarkerCounts, estimate, find_rate, step_limit, steps
 from ensemble.expand import expand
 from ensemble.progress import Progress
 from ensemble.schema import load_campaign
@@ -236,8 +236,8 @@ def test_estimate_takes_the_rate_from_a_benchmark_or_says_it_assumes_one(tiny, t
         out = capsys.readouterr().out
         hours = markers * 2 * steps(runs[0].config) / rate.at(rate_at) / 3600
         row = out.splitlines()[2].split()
-        assert row[:4] == [runs[0].id, "0", str(markers), str(steps(runs[0].config))]
-        assert float(row[5]) == pytest.approx(hours, rel=1e-2)
+        assert row[:5] == [runs[0].id, "0", str(markers), str(steps(runs[0].config)), step_limit(runs[0].config)]
+        assert float(row[6]) == pytest.approx(hours, rel=1e-2)
         total = out.splitlines()[-3].split()
         assert total[0] == "total" and float(total[-1]) == pytest.approx(2 * hours, rel=1e-2)
         assert out.splitlines()[-2] == f"rate: {rate.source}"
