@@ -14,9 +14,9 @@ run's step is the acoustic limit C h / (c_s + |v|max), under the midpoint rule 1
 viscous one, and for the acoustic modes (eigenvalues on the imaginary axis) this scheme damps (|amplification| < 1 up to
 |dt lambda| = 0.72) where the midpoint rule grows slowly (1 + (dt lambda)^4 / 8), so at the same C it
 takes half the evaluations. On the negative real axis (viscous damping) it is stable to 6/11
-instead of 2, so its viscous limit is 3/11 of the midpoint rule's, less a margin of 0.9 that a
-diverged run showed it needs (VISCOUS_STABILITY): at a = 6 dx on the sphere at C = 0.6 that limit,
-not the acoustic one, sets the step. The
+instead of 2, so its viscous limit is 3/11 of the midpoint rule's, less a margin of 0.7 that
+free spheres, a few spacings across, need (ADAMS_BASHFORTH_VISCOUS_MARGIN): from a = 4 dx on the
+sphere at C = 0.6 that limit, not the acoustic one, sets the step. The
 history goes when steps change length by more than MAX_STEP_RATIO (the step before a sample
 time is cut short) and at the start: those steps take first and second order. It is not the
 paper's scheme; what it changes in a migration run is measured in README ("The time step").
@@ -54,11 +54,14 @@ from .state import DeviceMarkers
 #: Force (rate) evaluations per time step of each scheme (TimeConfig.integrator).
 EVALUATIONS_PER_STEP = {"midpoint": 2, "adams_bashforth3": 1}
 
-#: The one-evaluation scheme's viscous limit below its real-axis interval's: at 3/11 of the midpoint
-#: rule's exactly (nu dt / h^2 = 0.0341, where the limit bound, C = 0.6) the a = 6 dx sphere of
-#: single_sphere diverged twice within 1800 steps (H100, 2026-12-22, its Mach number past 0.5), while at
-#: a = 5 dx nu dt / h^2 = 0.0323 ran 78 600 steps; 0.9 of 3/11 is 0.0307, below both.
-ADAMS_BASHFORTH_VISCOUS_MARGIN = 0.9
+#: The one-evaluation scheme's viscous limit below its real-axis interval's, for the coupling of a
+#: free sphere's rotation with the fluid next to it: at 3/11 of the midpoint rule's exactly (nu dt / h^2
+#: = 0.0341) the a = 6 dx sphere of single_sphere at C = 0.6 diverged twice within 1800 steps (H100,
+#: 2026-12-22), where 0.0323 ran 78 600 steps at a = 5 dx. Smaller spheres need more: in a pipe of R = 20
+#: dx an a = 2 dx sphere diverged at 0.0307 and ran 1000 steps at 0.0275; in R = 10 dx (a/R = 0.2) it
+#: diverged at 0.0275 and ran 1000 steps at 0.0245; with its rotation held, or with no sphere (0.0341),
+#: each ran (CPU, 2026-12-22). 0.7 of 3/11 is 0.0239, below every case that diverged.
+ADAMS_BASHFORTH_VISCOUS_MARGIN = 0.7
 
 #: Each scheme's stable interval on the negative real axis over the midpoint rule's (2), the
 #: Adams-Bashforth scheme's (6/11) times its margin: it scales the viscous limit of the time step.

@@ -75,9 +75,9 @@ def test_a_committed_report_s_scale_still_expands_to_its_runs(manifest_path):
 
 
 def test_the_estimate_names_the_limit_that_sets_each_runs_step():
-    """single_sphere's resolution study under the Adams-Bashforth scheme at C = 0.6: at a = 3 and 4 dx
-    the acoustic limit sets the step, at 5 and 6 dx the scheme's viscous limit (which grows as dx^2, the
-    acoustic one as dx); under the midpoint rule, whose viscous limit is 1 / (0.9 * 3/11) times as long,
+    """single_sphere's resolution study under the Adams-Bashforth scheme at C = 0.6: at a = 3 dx the
+    acoustic limit sets the step, from 4 dx on the scheme's viscous limit (which shrinks as dx^2, the
+    acoustic one as dx); under the midpoint rule, whose viscous limit is 1 / (0.7 * 3/11) times as long,
     the acoustic one at 6 dx too. A fixed step is named as such."""
     import dataclasses
 
@@ -85,7 +85,7 @@ def test_the_estimate_names_the_limit_that_sets_each_runs_step():
 
     runs = expand(load_campaign(CAMPAIGNS_DIR / "single_sphere.toml", "gpu_resolution_from_above"))
     by_resolution = {run.parameters["base.markers_per_body_radius"]: run.config for run in runs}
-    assert [step_limit(by_resolution[n]) for n in (3, 4, 5, 6)] == ["acoustic", "acoustic", "viscous", "viscous"]
+    assert [step_limit(by_resolution[n]) for n in (3, 4, 5, 6)] == ["acoustic", "viscous", "viscous", "viscous"]
     finest = by_resolution[6]
     midpoint = finest.replace(time=dataclasses.replace(finest.time, integrator="midpoint"))
     assert step_limit(midpoint) == "acoustic"

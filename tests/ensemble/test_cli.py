@@ -121,7 +121,7 @@ def test_estimate_counts_the_markers_and_steps_a_run_takes(tiny):
 
 def test_estimate_counts_one_evaluation_a_step_for_the_adams_bashforth_scheme(tiny):
     """The same run with time.integrator = "adams_bashforth3": its steps at its own stable step
-    (the viscous limit 0.9 of 3/11 as long), one rate evaluation each."""
+    (the viscous limit 0.7 of 3/11 as long), one rate evaluation each."""
     runs = expand(load_campaign(tiny(replicas=1, end_time=0.1, sample_interval=0.05)))
     config = runs[0].config
     multistep = [dataclasses.replace(runs[0], config=config.replace(

@@ -31,16 +31,16 @@ def test_transient_plane_poiseuille_table1(kernel, device):
 def test_transient_plane_poiseuille_with_adams_bashforth(device):
     """The same start-up to t = 0.5 s with the one-evaluation Adams-Bashforth scheme
     (solver.integrator): within 0.05 percentage points of the midpoint rule's errors (0.66, 0.44,
-    0.33 %). Its viscous limit is 0.9 of 3/11 of the midpoint rule's (solver.integrator), and this
-    slow viscous flow's step is the viscous one: 2.1 times the steps (835 against 395), so 6% more
-    evaluations (835 against 790). The scheme pays only where the acoustic limit binds (migration runs)."""
+    0.33 %). Its viscous limit is 0.7 of 3/11 of the midpoint rule's (solver.integrator), and this
+    slow viscous flow's step is the viscous one: 2.7 times the steps (1070 against 395), so 35% more
+    evaluations (1070 against 790). The scheme pays only where the acoustic limit binds (migration runs)."""
     base = transient_poiseuille_config(markers_across=20, end_time=0.5)
     config = base.replace(time=dataclasses.replace(base.time, integrator="adams_bashforth3"))
     table = error_table(config, POISEUILLE_TIMES[:3], device=device)
     assert list(table.time) == pytest.approx(list(POISEUILLE_TIMES[:3]))
     np.testing.assert_allclose(table.error_over_max_now.values, [0.0066, 0.0044, 0.0033], rtol=0, atol=5e-4,
                                err_msg=table.to_string())
-    assert table.attrs["steps"] * EVALUATIONS_PER_STEP["adams_bashforth3"] <= 1.1 * steps(base) * EVALUATIONS_PER_STEP["midpoint"]
+    assert table.attrs["steps"] * EVALUATIONS_PER_STEP["adams_bashforth3"] <= 1.4 * steps(base) * EVALUATIONS_PER_STEP["midpoint"]
 
 
 def test_steady_pipe_poiseuille(device):

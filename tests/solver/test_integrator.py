@@ -100,51 +100,84 @@ def test_adams_bashforth_history_starts_afresh_after_a_step_of_another_length(de
     assert sim.markers.x0 is None, "a one-step scheme keeps no start state"
 
 
-def test_adams_bashforth_viscous_limit_is_below_the_viscous_number_a_run_diverged_at():
+def test_adams_bashforth_viscous_limit_is_seven_tenths_of_three_elevenths_of_the_midpoint_rules():
     """The scheme is stable on the negative real axis to 6/11 (the midpoint rule to 2), so its
-    viscous limit is at most 3/11 as long; the acoustic limit is the same. At 3/11 exactly, nu dt /
-    h^2 = 0.0341, the a = 6 dx sphere of single_sphere diverged twice on a GPU, where 0.0323 (a = 5 dx)
-    ran 78 600 steps: the limit must lie below the stable run's viscous number."""
+    viscous limit is at most 3/11 as long; free spheres a few spacings across need 0.7 of that
+    (test_adams_bashforth_free_sphere_in_a_pipe_is_stable_at_its_viscous_limit); the acoustic
+    limit is the same."""
     config = sphere_in_box()
     midpoint, multistep = (step_limits(c, 1e-3, 1.0) for c in (config, adams_bashforth(config)))
-    h, nu = config.smoothing_length, config.fluid.kinematic_viscosity
-    assert multistep.viscous * nu / h**2 < 0.0323 < 3 / 11 * midpoint.viscous * nu / h**2
-    assert multistep.viscous == pytest.approx(0.9 * 3 / 11 * midpoint.viscous, rel=1e-12)
+    assert multistep.viscous == pytest.approx(0.7 * 3 / 11 * midpoint.viscous, rel=1e-12)
     assert multistep.acoustic == midpoint.acoustic
 
 
-def viscous_sphere_in_box(integrator: str, step_over_limit: float) -> SimulationConfig:
-    """A sphere moving in a periodic box of Wendland fluid viscous enough that the scheme's viscous
-    limit sets the step (c_s dt / h = 0.4 there, the acoustic limit at C = 0.6 being 1.5 times as
-    long), run at ``step_over_limit`` times that limit."""
+def viscous_sphere_in_box(step_over_limit: float) -> SimulationConfig:
+    """A sphere moving in a periodic box of Wendland fluid viscous enough that the midpoint rule's
+    viscous limit sets the step (c_s dt / h = 0.4 there, the acoustic limit at C = 0.6 being 1.5
+    times as long), run at ``step_over_limit`` times that limit."""
     sphere = BodyConfig.sphere(3 * DX, (6.3 * DX, 6 * DX, 6 * DX), velocity=(2e-3, 3e-4, 0.0))
     fluid = FluidConfig(reference_velocity=2e-3, kernel="wendland_c2")
-    time = TimeConfig(end_time=1.0, sample_interval=1.0, integrator=integrator, courant=0.6)
+    time = TimeConfig(end_time=1.0, sample_interval=1.0, courant=0.6)
     config = SimulationConfig(domain=BoxDomain(size=(12 * DX,) * 3), spacing=DX, fluid=fluid, time=time, bodies=(sphere,))
     h = config.smoothing_length
-    viscous_number = step_limits(config, 0.0, 0.0).viscous * config.fluid.kinematic_viscosity / h**2
-    kinematic = viscous_number * config.sound_speed * h / 0.4
+    kinematic = config.time.viscous_number * config.sound_speed * h / 0.4
     config = config.replace(fluid=dataclasses.replace(fluid, viscosity=kinematic * fluid.density))
     step = step_over_limit * step_limits(config, 0.0, 0.0).viscous
     return config.replace(time=dataclasses.replace(time, fixed_time_step=step))
 
 
-@pytest.mark.parametrize("integrator", ["midpoint", "adams_bashforth3"])
-def test_each_scheme_is_stable_at_its_viscous_limit_and_diverges_well_beyond_it(device, integrator):
-    """The viscous limit (Morris et al. 1997's 0.125 h^2 / nu, times the scheme's real-axis
-    stability and margin: solver.integrator) is a real stability bound of the SPH viscous term with
-    a body in the flow, not a loose one: 300 steps at it stay bounded, while at 1.45 times it the run
-    diverges within 300 steps (on this box the midpoint rule diverged from 1.12 times its limit, the
-    Adams-Bashforth scheme from 1.3). The margin below the edge is what the 6 dx sphere in a pipe,
-    which diverged at the unmargined 3/11, lacked."""
+def test_the_midpoint_rule_is_stable_at_its_viscous_limit_and_diverges_well_beyond_it(device):
+    """The viscous limit, Morris et al. 1997's 0.125 h^2 / nu, is a real stability bound of the SPH
+    viscous term with a body in the flow, not a loose one: 300 steps at it stay bounded, while at
+    1.45 times it the run diverges within 300 steps (on this box from 1.12 times it)."""
     from solver import SimulationDiverged
 
-    sim = Simulation(viscous_sphere_in_box(integrator, 1.0), device=device)
-    start = np.abs(sim.fluid_state()["v"]).max()
+    sim = Simulation(viscous_sphere_in_box(1.0), device=device)
     for _ in range(300):
         sim.step()
-    assert np.abs(sim.fluid_state()["v"]).max() < 2e-3 + start
-    sim = Simulation(viscous_sphere_in_box(integrator, 1.45), device=device)
+    assert np.abs(sim.fluid_state()["v"]).max() < 2e-3
+    sim = Simulation(viscous_sphere_in_box(1.45), device=device)
     with pytest.raises(SimulationDiverged):
         for _ in range(300):
+            sim.step()
+
+
+def free_sphere_in_pipe(step_over_limit: float) -> SimulationConfig:
+    """A free sphere of a = 2 dx released at r/R = 0.68 into the developed flow of a pipe of R = 10 dx
+    at Re = 10 (a/R = 0.2, a period of 8 a), Wendland C2, the Adams-Bashforth scheme at C = 0.6: nu /
+    (c_s h) is 1/14, as for the a = 6 dx sphere of single_sphere at Re = 60, so the viscous limit
+    (c_s dt / h = 0.33 there) sets the step; run at ``step_over_limit`` times that limit."""
+    from solver import PipeDomain
+    from solver.dimensionless import body_force_for_reynolds
+
+    radius = 10 * DX
+    domain = PipeDomain(radius=radius, length=16 * DX)
+    fluid = FluidConfig(density=1000.0, viscosity=1e-2, kernel="wendland_c2")
+    sphere = BodyConfig.sphere(2 * DX, (12.25 * DX, 5.45 * DX, -4.06 * DX))  # r = 0.68 R, off the lattice's diagonals
+    time = TimeConfig(end_time=1.0, sample_interval=1.0, integrator="adams_bashforth3", courant=0.6)
+    config = SimulationConfig(domain=domain, spacing=DX, fluid=fluid, time=time, bodies=(sphere,),
+                              body_force=body_force_for_reynolds(domain, fluid, 10.0), initial_velocity="steady")
+    step = step_over_limit * step_limits(config, config.reference_velocity, 0.0).viscous
+    return config.replace(time=dataclasses.replace(time, fixed_time_step=step))
+
+
+def test_adams_bashforth_free_sphere_in_a_pipe_is_stable_at_its_viscous_limit():
+    """The free sphere of free_sphere_in_pipe stays bounded for 600 steps at the scheme's viscous
+    limit (0.7 of 3/11 of the midpoint rule's, nu dt / h^2 = 0.0239), and diverges within 600 steps at
+    1.15 times it (0.0275, 0.81 of 3/11: on this pipe it diverged from between 0.72 and 0.81). The
+    sphere's rotation is what needs the margin: held at zero, or with no sphere, it ran at 3/11
+    (solver.integrator). CPU only: the bound is the scheme's, not the device's."""
+    from solver import SimulationDiverged
+
+    config = free_sphere_in_pipe(1.0)
+    h = config.smoothing_length
+    assert config.time.fixed_time_step * config.fluid.kinematic_viscosity / h**2 == pytest.approx(0.7 * 3 / 11 * 0.125)
+    assert config.time.fixed_time_step < step_limits(config, config.reference_velocity, 0.0).acoustic
+    sim = Simulation(config, device="cpu")
+    for _ in range(600):
+        sim.step()
+    assert np.abs(sim.fluid_state()["v"]).max() < 2.0 * config.reference_velocity
+    sim = Simulation(free_sphere_in_pipe(1.15), device="cpu")
+    with pytest.raises(SimulationDiverged):
+        for _ in range(600):
             sim.step()
