@@ -80,7 +80,8 @@ def _developed_flow_limits(config):
 def step_limit(config) -> str:
     """Which limit sets the developed flow's step: "acoustic", "viscous" or "force" (solver.simulation.step_limits),
     or "fixed" (time.fixed_time_step). A run whose step is the viscous limit gains nothing from a larger C,
-    and under the Adams-Bashforth scheme costs up to 4 times the steps of the midpoint rule's viscous limit."""
+    and under the Adams-Bashforth scheme takes 5.2 times the steps of the midpoint rule's viscous limit
+    (solver.integrator.VISCOUS_STABILITY)."""
     if config.time.fixed_time_step:
         return "fixed"
     lim = _developed_flow_limits(config)

@@ -11,13 +11,13 @@ and orientations take the third-order Adams-Bashforth combination of the rates n
 steps before (weights for unequal steps from the quadratic through the three rates); positions
 take x + dt u + dt^2 / 2 dv/dt (second order without a history). Why it may serve: a migration
 run's step is the acoustic limit C h / (c_s + |v|max), under the midpoint rule 1/8 to 1/17 of the
-viscous one, and for the acoustic modes (eigenvalues on the imaginary axis) this scheme damps (|amplification| < 1 up to
-|dt lambda| = 0.72) where the midpoint rule grows slowly (1 + (dt lambda)^4 / 8), so at the same C it
-takes half the evaluations. On the negative real axis (viscous damping) it is stable to 6/11
-instead of 2, so its viscous limit is 3/11 of the midpoint rule's, less a margin of 0.7 that
-free spheres, a few spacings across, need (ADAMS_BASHFORTH_VISCOUS_MARGIN): from a = 4 dx on the
-sphere at C = 0.6 that limit, not the acoustic one, sets the step. The
-history goes when steps change length by more than MAX_STEP_RATIO (the step before a sample
+viscous one, and for the acoustic modes (eigenvalues on the imaginary axis) this scheme damps
+(|amplification| < 1 up to |dt lambda| = 0.72) where the midpoint rule grows slowly
+(1 + (dt lambda)^4 / 8), so at the same C it takes half the evaluations. On the negative real axis
+(viscous damping) it is stable to 6/11 instead of 2, so its viscous limit is 3/11 of the midpoint
+rule's, less a margin of 0.7 that free spheres a few spacings across need
+(ADAMS_BASHFORTH_VISCOUS_MARGIN): from a = 4 dx on the sphere at C = 0.6 that limit, not the
+acoustic one, sets the step. The history goes when steps change length by more than MAX_STEP_RATIO (the step before a sample
 time is cut short) and at the start: those steps take first and second order. It is not the
 paper's scheme; what it changes in a migration run is measured in README ("The time step").
 
