@@ -82,10 +82,7 @@ def step_limit(config) -> str:
     or "fixed" (time.fixed_time_step). A run whose step is the viscous limit gains nothing from a larger C,
     and under the Adams-Bashforth scheme takes 5.2 times the steps of the midpoint rule's viscous limit
     (solver.integrator.VISCOUS_STABILITY)."""
-    if config.time.fixed_time_step:
-        return "fixed"
-    lim = _developed_flow_limits(config)
-    return min((lim.acoustic, "acoustic"), (lim.viscous, "viscous"), (lim.force, "force"))[1]
+    return "fixed" if config.time.fixed_time_step else _developed_flow_limits(config).binding
 
 
 def steps(config) -> int:

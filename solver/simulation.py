@@ -69,6 +69,11 @@ class StepLimits:
     def stable(self) -> float:
         return min(self.acoustic, self.viscous, self.force)
 
+    @property
+    def binding(self) -> str:
+        """The name of the limit that sets ``stable``: "acoustic", "viscous" or "force"."""
+        return min((self.acoustic, "acoustic"), (self.viscous, "viscous"), (self.force, "force"))[1]
+
 
 def step_limits(config: SimulationConfig, max_speed: float, max_accel: float) -> StepLimits:
     """Acoustic C h / (c_s + |v|max), viscous C h^2 / nu and force C sqrt(h / |a|max) limits; the

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 import warp as wp
 
-from solver import BodyConfig, BoxDomain, FluidConfig, Simulation, SimulationConfig, TimeConfig
+from solver import (BodyConfig, BoxDomain, FluidConfig, PipeDomain, Simulation, SimulationConfig, SimulationDiverged,
+                    TimeConfig)
+from solver.dimensionless import body_force_for_reynolds
 from solver.integrator import EVALUATIONS_PER_STEP, adams_bashforth_weights
 from solver.simulation import step_limits
 
@@ -111,6 +113,14 @@ def test_adams_bashforth_viscous_limit_is_seven_tenths_of_three_elevenths_of_the
     assert multistep.acoustic == midpoint.acoustic
 
 
+def fastest_fluid_after(config: SimulationConfig, steps: int, device) -> float:
+    """max |v| of the fluid after ``steps`` steps of ``config`` [m/s]; SimulationDiverged if it diverges first."""
+    sim = Simulation(config, device=device)
+    for _ in range(steps):
+        sim.step()
+    return float(np.abs(sim.fluid_state()["v"]).max())
+
+
 def viscous_sphere_in_box(step_over_limit: float) -> SimulationConfig:
     """A sphere moving in a periodic box of Wendland fluid viscous enough that the midpoint rule's
     viscous limit sets the step (c_s dt / h = 0.4 there, the acoustic limit at C = 0.6 being 1.5
@@ -130,16 +140,9 @@ def test_the_midpoint_rule_is_stable_at_its_viscous_limit_and_diverges_well_beyo
     """The viscous limit, Morris et al. 1997's 0.125 h^2 / nu, is a real stability bound of the SPH
     viscous term with a body in the flow, not a loose one: 300 steps at it stay bounded, while at
     1.45 times it the run diverges within 300 steps (on this box from 1.12 times it)."""
-    from solver import SimulationDiverged
-
-    sim = Simulation(viscous_sphere_in_box(1.0), device=device)
-    for _ in range(300):
-        sim.step()
-    assert np.abs(sim.fluid_state()["v"]).max() < 2e-3
-    sim = Simulation(viscous_sphere_in_box(1.45), device=device)
+    assert fastest_fluid_after(viscous_sphere_in_box(1.0), 300, device) < 2e-3
     with pytest.raises(SimulationDiverged):
-        for _ in range(300):
-            sim.step()
+        fastest_fluid_after(viscous_sphere_in_box(1.45), 300, device)
 
 
 def free_sphere_in_pipe(step_over_limit: float) -> SimulationConfig:
@@ -147,9 +150,6 @@ def free_sphere_in_pipe(step_over_limit: float) -> SimulationConfig:
     at Re = 10 (a/R = 0.2, a period of 8 a), Wendland C2, the Adams-Bashforth scheme at C = 0.6: nu /
     (c_s h) is 1/14, as for the a = 6 dx sphere of single_sphere at Re = 60, so the viscous limit
     (c_s dt / h = 0.33 there) sets the step; run at ``step_over_limit`` times that limit."""
-    from solver import PipeDomain
-    from solver.dimensionless import body_force_for_reynolds
-
     radius = 10 * DX
     domain = PipeDomain(radius=radius, length=16 * DX)
     fluid = FluidConfig(density=1000.0, viscosity=1e-2, kernel="wendland_c2")
@@ -167,17 +167,10 @@ def test_adams_bashforth_free_sphere_in_a_pipe_is_stable_at_its_viscous_limit():
     1.15 times it (0.0275, 0.81 of 3/11: on this pipe it diverged from between 0.72 and 0.81). The
     sphere's rotation is what needs the margin: held at zero, or with no sphere, it ran at 3/11
     (solver.integrator). CPU only: the bound is the scheme's, not the device's."""
-    from solver import SimulationDiverged
-
     config = free_sphere_in_pipe(1.0)
     h = config.smoothing_length
     assert config.time.fixed_time_step * config.fluid.kinematic_viscosity / h**2 == pytest.approx(0.7 * 3 / 11 * 0.125)
     assert config.time.fixed_time_step < step_limits(config, config.reference_velocity, 0.0).acoustic
-    sim = Simulation(config, device="cpu")
-    for _ in range(600):
-        sim.step()
-    assert np.abs(sim.fluid_state()["v"]).max() < 2.0 * config.reference_velocity
-    sim = Simulation(free_sphere_in_pipe(1.15), device="cpu")
+    assert fastest_fluid_after(config, 600, "cpu") < 2.0 * config.reference_velocity
     with pytest.raises(SimulationDiverged):
-        for _ in range(600):
-            sim.step()
+        fastest_fluid_after(free_sphere_in_pipe(1.15), 600, "cpu")
