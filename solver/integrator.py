@@ -17,8 +17,9 @@ viscous one, and for the acoustic modes (eigenvalues on the imaginary axis) this
 (viscous damping) it is stable to 6/11 instead of 2, so its viscous limit is 3/11 of the midpoint
 rule's, less a margin of 0.7 that free spheres a few spacings across need
 (ADAMS_BASHFORTH_VISCOUS_MARGIN): from a = 4 dx on the sphere at C = 0.6 that limit, not the
-acoustic one, sets the step. The history goes when steps change length by more than MAX_STEP_RATIO (the step before a sample
-time is cut short) and at the start: those steps take first and second order. It is not the
+acoustic one, sets the step. The history goes when steps change length by more than
+MAX_STEP_RATIO (the step before a sample time is cut short) and at the start: those steps take
+first and second order. It is not the
 paper's scheme; what it changes in a migration run is measured in README ("The time step").
 
 Markers are re-binned and sorted by cell once per step; cells carry a margin over the kernel

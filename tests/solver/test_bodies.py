@@ -401,8 +401,8 @@ def test_cylinder_released_from_rest_into_the_flow_lags_it_and_moves_towards_the
 def test_cylinder_drift_converges_with_the_acoustic_time_step(device):
     """The acoustic limit C h / (c_s + |v|max) sets the step of every migration run under the
     midpoint rule (the Segre-Silberberg channel's is 1/11 of its viscous limit; under the
-    Adams-Bashforth scheme at C = 0.6 from a = 4 dx on the viscous limit does). The drift test's cylinder, released
-    at y/w = 0.4, drifts over t* = 0.3 by nearly the same amount with the safety factor C = 0.25
+    Adams-Bashforth scheme at C = 0.6 from a = 4 dx on the viscous limit does). The drift test's
+    cylinder, released at y/w = 0.4, drifts over t* = 0.3 by nearly the same amount with the safety factor C = 0.25
     (the default) and 0.4 (1.6 times fewer steps, the sound speed kept at 10 V_max), and the density
     error stays below 1%: the fluid-body step is stable there and its drift within 10% of the
     shorter step's. Measured: 226 and 141 steps, lateral displacements 1.14e-3 w and 1.19e-3 w (4.3%
